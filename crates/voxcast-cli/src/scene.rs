@@ -14,7 +14,9 @@ use voxcast::camera::{AxisView, Camera, Orbit, Projection};
 use voxcast::classify::TransferFunction2d;
 use voxcast::classify::{preset, TransferFunction};
 use voxcast::composite::Background;
-use voxcast::render::{Classification, Clip, IsoSurface, Mode, Order, Plane, RenderSettings};
+use voxcast::render::{
+    Classification, Clip, IsoSurface, Mode, Order, Plane, RenderSettings, Strategy, Traversal,
+};
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
 use voxcast::volume::VoxelType;
@@ -85,6 +87,18 @@ pub struct SceneArgs {
     #[arg(long)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub filter: Option<Filter>,
+    /// raycast, splat, slice2d, slice3d, shear-warp or fourier [default: raycast]
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strategy: Option<Strategy>,
+    /// Ray casting: uniform, dda, template (26-connected), template-18 or template-6 [default: uniform]
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub traversal: Option<Traversal>,
+    /// Ray casting: leap over macrocells the transfer function makes invisible, on or off [default: on]
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", value_parser = parse_on_off)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub empty_space_skipping: Option<bool>,
 
     /// LMIP: the threshold a local maximum must rise above (data units) [default: 0]
     #[arg(long, allow_hyphen_values = true)]
@@ -367,7 +381,18 @@ impl SceneArgs {
                 normal: self.slice_normal.unwrap_or([0.0, 0.0, 1.0]).into(),
             }),
             clip: Clip::from_lists(self.crop, &self.clip_plane),
+            strategy: self.strategy.unwrap_or(d.strategy),
+            traversal: self.traversal.unwrap_or(d.traversal),
+            empty_space_skipping: self.empty_space_skipping.unwrap_or(d.empty_space_skipping),
         };
+        if settings.strategy != Strategy::RayCast
+            && (self.traversal.is_some() || self.empty_space_skipping.is_some())
+        {
+            bail!(
+                "--traversal and --empty-space-skipping apply to --strategy raycast, not {}",
+                settings.strategy
+            );
+        }
         let mode_only = [
             ("--lmip-threshold", self.lmip_threshold.is_some(), Mode::Lmip),
             ("--iso", !self.iso.is_empty(), Mode::Iso),
@@ -489,6 +514,11 @@ impl SceneArgs {
         out.order = Some(s.order);
         out.ert = Some(s.early_ray_termination);
         out.filter = Some(s.filter);
+        out.strategy = Some(s.strategy);
+        if s.strategy == Strategy::RayCast {
+            out.traversal = Some(s.traversal);
+            out.empty_space_skipping = Some(s.empty_space_skipping);
+        }
         out.shading = Some(s.shading.is_some());
         if let Some(sh) = s.shading {
             out.ambient = Some(sh.ambient);

@@ -176,6 +176,43 @@ pub struct Camera {
     kind: Kind,
 }
 
+/// An orthographic camera's pixel grid (see [`Camera::parallel_grid`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParallelGrid {
+    /// Where pixel (0, 0)'s ray starts (behind the volume).
+    pub corner: DVec3,
+    /// From one pixel to the next along a row, world units.
+    pub du: DVec3,
+    /// From one row to the next (downwards in the image), world units.
+    pub dv: DVec3,
+    /// The rays' unit direction.
+    pub dir: DVec3,
+}
+
+/// World point → image position, precomputed from a camera ([`Camera::projector`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Projector {
+    inverse: glam::DMat3,
+    base: DVec3,
+    perspective: bool,
+}
+
+impl Projector {
+    /// `(x, y, depth)`: the continuous pixel position of `p` (pixel centres at the integers,
+    /// so pixel (x, y)'s ray passes exactly through it) and its depth — the ray parameter t
+    /// (world distance from the ray origin) for an orthographic camera, and the distance
+    /// along the view relative to the image plane (1 on it) for a perspective one. `None`
+    /// for a point at or behind a perspective eye.
+    #[inline]
+    pub fn project(&self, p: DVec3) -> Option<DVec3> {
+        let q = self.inverse * (p - self.base);
+        if !self.perspective {
+            return Some(q);
+        }
+        (q.z > 1e-12).then(|| DVec3::new(q.x / q.z, q.y / q.z, q.z))
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 enum Kind {
     /// Ray of pixel (x, y): origin `corner + x·du + y·dv`, direction `dir`.
@@ -199,6 +236,60 @@ impl Camera {
     /// Image height in pixels.
     pub fn height(&self) -> usize {
         self.height
+    }
+
+    /// The projection this camera makes.
+    pub fn projection(&self) -> Projection {
+        match self.kind {
+            Kind::Parallel { .. } => Projection::Orthographic,
+            Kind::Pinhole { .. } => Projection::Perspective,
+        }
+    }
+
+    /// For an orthographic camera, its pixel grid: pixel (x, y)'s ray starts at
+    /// `corner + x·du + y·dv` and runs along `dir`. `None` for a perspective camera.
+    pub fn parallel_grid(&self) -> Option<ParallelGrid> {
+        match self.kind {
+            Kind::Parallel { corner, du, dv, dir } => Some(ParallelGrid { corner, du, dv, dir }),
+            Kind::Pinhole { .. } => None,
+        }
+    }
+
+    /// The eye of a perspective camera; `None` for an orthographic one.
+    pub fn eye(&self) -> Option<DVec3> {
+        match self.kind {
+            Kind::Pinhole { eye, .. } => Some(eye),
+            Kind::Parallel { .. } => None,
+        }
+    }
+
+    /// The unit direction of projection: the rays' direction (orthographic) or the direction
+    /// from the eye through the image centre (perspective).
+    pub fn forward(&self) -> DVec3 {
+        match self.kind {
+            Kind::Parallel { dir, .. } => dir,
+            Kind::Pinhole { eye, corner, du, dv } => {
+                let (w, h) = ((self.width - 1) as f64, (self.height - 1) as f64);
+                (corner + 0.5 * w * du + 0.5 * h * dv - eye).normalize()
+            }
+        }
+    }
+
+    /// Maps world points to the image: the inverse of [`Camera::ray`].
+    pub fn projector(&self) -> Projector {
+        use glam::DMat3;
+        match self.kind {
+            Kind::Parallel { corner, du, dv, dir } => Projector {
+                inverse: DMat3::from_cols(du, dv, dir).inverse(),
+                base: corner,
+                perspective: false,
+            },
+            Kind::Pinhole { eye, corner, du, dv } => Projector {
+                inverse: DMat3::from_cols(du, dv, corner - eye).inverse(),
+                base: eye,
+                perspective: true,
+            },
+        }
     }
 
     /// The ray through the centre of pixel (x, y); row 0 is the top of the image.
@@ -384,6 +475,26 @@ mod tests {
         assert!(
             Camera::orbit(&g, &Orbit { pan: [f64::NAN, 0.0], ..Orbit::default() }, 4, 4).is_err()
         );
+    }
+
+    #[test]
+    fn projector_inverts_the_rays() {
+        let g = Geometry::with_spacing([9, 7, 5], [1.0, 0.5, 2.0]).unwrap();
+        for projection in [Projection::Orthographic, Projection::Perspective] {
+            let o = Orbit { azimuth: 30.0, elevation: 20.0, projection, ..Orbit::default() };
+            let cam = Camera::orbit(&g, &o, 40, 30).unwrap();
+            let proj = cam.projector();
+            for (x, y, t) in [(3usize, 4usize, 5.0), (20, 15, 12.5), (39, 0, 30.0)] {
+                let r = cam.ray(x, y);
+                let q = proj.project(r.origin + t * r.dir).unwrap();
+                assert!((q.x - x as f64).abs() < 1e-9 && (q.y - y as f64).abs() < 1e-9, "{q}");
+                if projection == Projection::Orthographic {
+                    assert!((q.z - t).abs() < 1e-9);
+                }
+            }
+            assert_eq!(cam.projection(), projection);
+            assert_eq!(cam.parallel_grid().is_some(), projection == Projection::Orthographic);
+        }
     }
 
     #[test]

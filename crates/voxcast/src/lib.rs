@@ -16,7 +16,7 @@ pub mod shade;
 pub mod slice;
 pub mod volume;
 
-pub use camera::{AxisView, Camera, Orbit, Projection};
+pub use camera::{AxisView, Camera, Orbit, ParallelGrid, Projection, Projector};
 pub use classify::TransferFunction;
 pub use composite::Background;
 pub use image::Image;

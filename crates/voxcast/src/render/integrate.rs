@@ -35,6 +35,20 @@ pub(crate) trait Integrator: Sync {
     fn begin(&self, ray: RayContext) -> Self::State;
     /// Takes the sample at voxel-space point `p`; `Break` ends the ray.
     fn sample<S: Sampler>(&self, state: &mut Self::State, sampler: &S, p: Vec3) -> ControlFlow<()>;
+    /// Takes a sample that stands for `weight` nominal steps of the ray (traversals whose
+    /// samples are not equally spaced): DVR corrects its opacity to
+    /// `1 − (1 − α')^weight`; the other integrators take it as a plain sample.
+    #[inline(always)]
+    fn sample_weighted<S: Sampler>(
+        &self,
+        state: &mut Self::State,
+        sampler: &S,
+        p: Vec3,
+        weight: f32,
+    ) -> ControlFlow<()> {
+        let _ = weight;
+        self.sample(state, sampler, p)
+    }
     /// The pixel, associated RGBA.
     fn finish(&self, state: Self::State) -> Vec4;
 }
@@ -154,16 +168,25 @@ impl<C: StartCompositor, K: Classify> Integrator for Emission<'_, C, K> {
     }
 
     #[inline(always)]
-    fn sample<S: Sampler>(
+    fn sample<S: Sampler>(&self, state: &mut Self::State, sampler: &S, p: Vec3) -> ControlFlow<()> {
+        self.sample_weighted(state, sampler, p, 1.0)
+    }
+
+    #[inline(always)]
+    fn sample_weighted<S: Sampler>(
         &self,
         (compositor, ray): &mut Self::State,
         sampler: &S,
         p: Vec3,
+        weight: f32,
     ) -> ControlFlow<()> {
         let classified = self.classify.classify(sampler, p, ray.step, &self.world_gradient);
         let mut alpha = classified.rgba.w;
         if alpha <= 0.0 {
             return ControlFlow::Continue(());
+        }
+        if weight != 1.0 {
+            alpha = if alpha >= 1.0 { 1.0 } else { 1.0 - (1.0 - alpha).powf(weight) };
         }
         let mut rgb = classified.rgba.truncate();
         // Gradients only where the sample is visible and something needs them.

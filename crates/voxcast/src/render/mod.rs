@@ -1,13 +1,22 @@
 //! Rendering: settings, and the strategies that turn a volume into an image.
 //!
-//! Today's strategy is ray casting with uniform steps ([`raycast`]). User choices (voxel
-//! type, filter, mode, order) are enums matched once per frame into a generic marcher, so
-//! the per-sample code is monomorphised (STYLE.md).
+//! [`render`] dispatches on [`Strategy`]: ray casting ([`raycast`], image order, with a
+//! choice of [`Traversal`]), splatting ([`splat`]), texture slicing ([`slicing`]),
+//! shear-warp ([`shear_warp`]) and Fourier projection ([`fourier`]). User choices (voxel
+//! type, filter, mode, order) are enums matched once per frame into generic loops, so the
+//! per-sample code is monomorphised (STYLE.md).
 
 pub mod clip;
+mod dda;
+pub mod fourier;
 mod integrate;
 pub mod iso;
 pub mod raycast;
+pub mod shear_warp;
+pub mod slicing;
+pub mod splat;
+mod strategy;
+mod template;
 
 use serde::{Deserialize, Serialize};
 use std::str::FromStr;
@@ -22,7 +31,7 @@ use crate::shade::BlinnPhong;
 pub use clip::{Clip, ClipError, CropBox, Plane};
 pub use iso::IsoSurface;
 
-pub use raycast::{render, render_cancellable};
+pub use strategy::{render, render_cancellable, Connectivity, Strategy, Traversal};
 
 /// The smallest step a request may ask for, in voxels (a cap on samples per ray).
 pub const MIN_STEP: f64 = 0.01;
@@ -147,6 +156,12 @@ pub struct RenderSettings {
     /// Offsets each ray's first sample by a per-pixel pseudo-random fraction of the step
     /// (against wood-grain artefacts); deterministic per pixel.
     pub jitter: bool,
+    /// Which family of algorithms renders the frame.
+    pub strategy: Strategy,
+    /// How a ray cast visits the volume (ray casting only).
+    pub traversal: Traversal,
+    /// Leap over macrocells the transfer function makes invisible (ray casting).
+    pub empty_space_skipping: bool,
 }
 
 impl Default for RenderSettings {
@@ -165,6 +180,9 @@ impl Default for RenderSettings {
             slice_plane: None,
             clip: Clip::default(),
             jitter: false,
+            strategy: Strategy::RayCast,
+            traversal: Traversal::Uniform,
+            empty_space_skipping: true,
         }
     }
 }
@@ -176,6 +194,28 @@ pub struct RenderStats {
     pub rays: u64,
     /// Samples taken (reconstructions of the field along rays).
     pub samples: u64,
+    /// Rays stopped by early ray termination.
+    pub terminated: u64,
+    /// Sample positions leapt over by empty-space skipping.
+    pub skipped: u64,
+}
+
+impl RenderStats {
+    /// Counts one traced ray.
+    pub(crate) fn add(&mut self, ray: &raycast::Traced) {
+        self.rays += 1;
+        self.samples += ray.samples;
+        self.skipped += ray.skipped;
+        self.terminated += u64::from(ray.terminated);
+    }
+
+    /// Adds another part of the frame's counts.
+    pub fn merge(&mut self, other: &RenderStats) {
+        self.rays += other.rays;
+        self.samples += other.samples;
+        self.terminated += other.terminated;
+        self.skipped += other.skipped;
+    }
 }
 
 /// A request the renderer refuses.
@@ -205,6 +245,9 @@ pub enum RenderError {
     /// A clip request that does not fit the volume.
     #[error("{0}")]
     Clip(#[from] ClipError),
+    /// A combination of strategy, mode and options that is not supported.
+    #[error("{0}")]
+    Unsupported(String),
     /// The frame was cancelled before it finished.
     #[error("render cancelled")]
     Cancelled,

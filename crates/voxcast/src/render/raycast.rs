@@ -16,8 +16,8 @@ use super::integrate::{
     show_value, Classify, Classify2d, Emission, FirstHit, Integrator, PostClassify, PreIntegrate,
     Projection, RayContext, StartCompositor, WorldGradient,
 };
-use super::{Classification, Mode, Order, RenderError, RenderSettings, RenderStats};
-use crate::camera::{Camera, Ray};
+use super::{Classification, Mode, Order, RenderError, RenderSettings, RenderStats, Traversal};
+use crate::camera::{Camera, Projection as CameraProjection, Ray};
 use crate::classify::lut::TransferLut;
 use crate::classify::preintegrated::PreintegratedLut;
 use crate::classify::tf2d::TransferLut2d;
@@ -51,6 +51,13 @@ pub fn render_cancellable(
     cancel: Option<&AtomicBool>,
 ) -> Result<(Image, RenderStats), RenderError> {
     settings.validate_for(volume)?;
+    if let (Traversal::Template(_), CameraProjection::Perspective { .. }) =
+        (settings.traversal, camera.projection())
+    {
+        return Err(RenderError::Unsupported(
+            "ray templates need an orthographic camera (use --traversal uniform or dda)".into(),
+        ));
+    }
     let geometry = volume.geometry();
     let range = volume.value_range();
     let step = settings.step * geometry.min_spacing();
@@ -73,17 +80,31 @@ pub fn render_cancellable(
 }
 
 /// One frame's fixed inputs, while the generic parts are chosen.
-struct Frame<'a> {
-    camera: &'a Camera,
-    space: RaySpace,
-    settings: &'a RenderSettings,
-    volume: &'a Volume,
-    tf: &'a TransferFunction,
-    lut: &'a TransferLut,
-    cancel: Option<&'a AtomicBool>,
+pub(super) struct Frame<'a> {
+    pub camera: &'a Camera,
+    pub space: RaySpace,
+    pub settings: &'a RenderSettings,
+    pub volume: &'a Volume,
+    pub tf: &'a TransferFunction,
+    pub lut: &'a TransferLut,
+    pub cancel: Option<&'a AtomicBool>,
 }
 
-type Rendered = Result<(Vec<Vec4>, RenderStats), RenderError>;
+/// Associated RGBA pixels (row 0 at the top) and the frame's counts.
+pub(super) type Rendered = Result<(Vec<Vec4>, RenderStats), RenderError>;
+
+/// What tracing one ray gives.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Traced {
+    /// Associated RGBA.
+    pub pixel: Vec4,
+    /// Samples taken.
+    pub samples: u64,
+    /// Sample positions leapt over.
+    pub skipped: u64,
+    /// True when early ray termination stopped the ray.
+    pub terminated: bool,
+}
 
 impl Frame<'_> {
     fn with_filter<T: Voxel>(&self, grid: VoxelGrid<'_, T>) -> Rendered {
@@ -127,9 +148,13 @@ impl Frame<'_> {
                     early_ray_termination: s.early_ray_termination,
                     background: s.background,
                 };
-                self.march(|ray, jitter| self.trace(sampler, &hit, ray, jitter, false))
+                self.run(sampler, &hit, false)
             }
-            Mode::Slice => self.march(|ray, _| (self.slice(sampler, &ray), 1)),
+            Mode::Slice => self.march(|ray, _| Traced {
+                pixel: self.slice(sampler, &ray),
+                samples: 1,
+                ..Traced::default()
+            }),
         }
     }
 
@@ -140,7 +165,7 @@ impl Frame<'_> {
             threshold: self.settings.lmip_threshold,
             reducer: PhantomData,
         };
-        self.march(|ray, jitter| self.trace(sampler, &p, ray, jitter, false))
+        self.run(sampler, &p, false)
     }
 
     fn with_classification<S: Sampler>(&self, sampler: &S) -> Rendered {
@@ -174,11 +199,11 @@ impl Frame<'_> {
         match self.settings.order {
             Order::FrontToBack => {
                 let e = self.emission::<FrontToBack, K>(classify);
-                self.march(|ray, jitter| self.trace(sampler, &e, ray, jitter, false))
+                self.run(sampler, &e, false)
             }
             Order::BackToFront => {
                 let e = self.emission::<BackToFront, K>(classify);
-                self.march(|ray, jitter| self.trace(sampler, &e, ray, jitter, true))
+                self.run(sampler, &e, true)
             }
         }
     }
@@ -196,13 +221,34 @@ impl Frame<'_> {
         }
     }
 
+    /// Renders every ray with the settings' traversal; `reverse` visits samples farthest
+    /// first.
+    fn run<S: Sampler, I: Integrator>(
+        &self,
+        sampler: &S,
+        integrator: &I,
+        reverse: bool,
+    ) -> Rendered {
+        match self.settings.traversal {
+            Traversal::Uniform => {
+                self.march(|ray, jitter| self.trace(sampler, integrator, ray, jitter, reverse))
+            }
+            Traversal::Dda => {
+                self.march(|ray, jitter| self.trace_dda(sampler, integrator, ray, jitter, reverse))
+            }
+            Traversal::Template(connectivity) => {
+                self.march_template(sampler, integrator, connectivity, reverse)
+            }
+        }
+    }
+
     /// Traces every pixel's ray with `trace` (given the ray and its jitter fraction), tile by
     /// tile in parallel.
-    fn march(&self, trace: impl Fn(Ray, f64) -> (Vec4, u64) + Sync) -> Rendered {
+    pub(super) fn march(&self, trace: impl Fn(Ray, f64) -> Traced + Sync) -> Rendered {
         let (width, height) = (self.camera.width(), self.camera.height());
         let tiles_x = width.div_ceil(TILE);
         let tiles = tiles_x * height.div_ceil(TILE);
-        let rendered: Vec<Option<(Vec<Vec4>, u64)>> = (0..tiles)
+        let rendered: Vec<Option<(Vec<Vec4>, RenderStats)>> = (0..tiles)
             .into_par_iter()
             .map(|t| {
                 if self.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
@@ -211,24 +257,24 @@ impl Frame<'_> {
                 let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
                 let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
                 let mut out = Vec::with_capacity((x1 - x0) * (y1 - y0));
-                let mut samples = 0u64;
+                let mut stats = RenderStats::default();
                 for y in y0..y1 {
                     for x in x0..x1 {
                         let jitter = if self.settings.jitter { jitter_fraction(x, y) } else { 0.0 };
-                        let (pixel, n) = trace(self.camera.ray(x, y), jitter);
-                        samples += n;
-                        out.push(pixel);
+                        let traced = trace(self.camera.ray(x, y), jitter);
+                        stats.add(&traced);
+                        out.push(traced.pixel);
                     }
                 }
-                Some((out, samples))
+                Some((out, stats))
             })
             .collect();
         // Assemble the tiles in a fixed order.
         let mut pixels = vec![Vec4::ZERO; width * height];
-        let mut samples = 0;
+        let mut stats = RenderStats::default();
         for (t, tile) in rendered.into_iter().enumerate() {
             let (tile, n) = tile.ok_or(RenderError::Cancelled)?;
-            samples += n;
+            stats.merge(&n);
             let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
             let w = (x0 + TILE).min(width) - x0;
             for (row, chunk) in tile.chunks(w).enumerate() {
@@ -236,35 +282,37 @@ impl Frame<'_> {
                 pixels[start..start + w].copy_from_slice(chunk);
             }
         }
-        Ok((pixels, RenderStats { rays: (width * height) as u64, samples }))
+        Ok((pixels, stats))
     }
 
     /// One ray: clip, sample in order, finish. Returns the pixel and the samples taken.
     #[inline]
-    fn trace<S: Sampler, I: Integrator>(
+    pub(super) fn trace<S: Sampler, I: Integrator>(
         &self,
         sampler: &S,
         integrator: &I,
         ray: Ray,
         jitter: f64,
         reverse: bool,
-    ) -> (Vec4, u64) {
+    ) -> Traced {
         let segment = self.space.clip_offset(&ray, jitter);
         let step = segment.map_or(Vec3::ZERO, |s| s.step);
         let mut state = integrator.begin(RayContext { light: -ray.dir.as_vec3(), step });
         let Some(segment) = segment else {
-            return (integrator.finish(state), 0);
+            return Traced { pixel: integrator.finish(state), ..Traced::default() };
         };
-        let mut taken = 0u64;
+        let mut traced = Traced::default();
         for s in 0..segment.count {
             let i = if reverse { segment.count - 1 - s } else { s };
             let p = segment.start + segment.step * i as f32;
-            taken += 1;
+            traced.samples += 1;
             if integrator.sample(&mut state, sampler, p).is_break() {
+                traced.terminated = true;
                 break;
             }
         }
-        (integrator.finish(state), taken)
+        traced.pixel = integrator.finish(state);
+        traced
     }
 
     /// Slice mode: the value where the ray meets the plane, inside the kept part of the
