@@ -51,7 +51,7 @@ pub fn render_cancellable(
     cancel: Option<&AtomicBool>,
 ) -> Result<(Image, RenderStats), RenderError> {
     settings.validate_for(volume)?;
-    if let (Traversal::Template(_), CameraProjection::Perspective { .. }) =
+    if let (Traversal::Template(_), CameraProjection::Perspective) =
         (settings.traversal, camera.projection())
     {
         return Err(RenderError::Unsupported(
