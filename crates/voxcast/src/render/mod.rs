@@ -6,6 +6,7 @@
 //! type, filter, mode, order) are enums matched once per frame into generic loops, so the
 //! per-sample code is monomorphised (STYLE.md).
 
+mod base_plane;
 pub mod clip;
 mod dda;
 pub mod fourier;
