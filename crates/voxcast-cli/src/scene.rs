@@ -99,6 +99,10 @@ pub struct SceneArgs {
     #[arg(long, num_args = 0..=1, default_missing_value = "true", value_parser = parse_on_off)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub empty_space_skipping: Option<bool>,
+    /// DVR ray casting: every 2nd or 4th sample in low-opacity macrocells, opacity corrected for the longer step [default: off]
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", value_parser = parse_on_off)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adaptive_step: Option<bool>,
 
     /// LMIP: the threshold a local maximum must rise above (data units) [default: 0]
     #[arg(long, allow_hyphen_values = true)]
@@ -384,14 +388,24 @@ impl SceneArgs {
             strategy: self.strategy.unwrap_or(d.strategy),
             traversal: self.traversal.unwrap_or(d.traversal),
             empty_space_skipping: self.empty_space_skipping.unwrap_or(d.empty_space_skipping),
+            adaptive_step: self.adaptive_step.unwrap_or(d.adaptive_step),
         };
         if settings.strategy != Strategy::RayCast
-            && (self.traversal.is_some() || self.empty_space_skipping.is_some())
+            && (self.traversal.is_some()
+                || self.empty_space_skipping.is_some()
+                || self.adaptive_step.is_some())
         {
             bail!(
-                "--traversal and --empty-space-skipping apply to --strategy raycast, not {}",
+                "--traversal, --empty-space-skipping and --adaptive-step apply to --strategy raycast, not {}",
                 settings.strategy
             );
+        }
+        if settings.adaptive_step
+            && (settings.mode != Mode::Dvr
+                || settings.traversal != Traversal::Uniform
+                || settings.classification == Classification::PreIntegrated)
+        {
+            bail!("--adaptive-step applies to dvr with uniform traversal and a post-classified or 2D transfer function");
         }
         let mode_only = [
             ("--lmip-threshold", self.lmip_threshold.is_some(), Mode::Lmip),
@@ -518,6 +532,7 @@ impl SceneArgs {
         if s.strategy == Strategy::RayCast {
             out.traversal = Some(s.traversal);
             out.empty_space_skipping = Some(s.empty_space_skipping);
+            out.adaptive_step = Some(s.adaptive_step);
         }
         out.shading = Some(s.shading.is_some());
         if let Some(sh) = s.shading {

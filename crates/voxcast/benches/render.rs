@@ -1,15 +1,16 @@
-//! Criterion benchmarks: the trilinear sampler (samples/s) and whole frames (rays/s).
+//! Criterion benchmarks: the trilinear sampler (samples/s) and whole frames (rays/s) over the
+//! acceleration matrix.
 //!
-//! `cargo bench -p voxcast` — throughput is reported per sample or per ray.
+//! `cargo bench -p voxcast` — throughput is reported per sample or per ray;
+//! `cargo bench -p voxcast -- 'ml128_256x256/dvr/'` runs one row of the matrix.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::Vec3;
 use std::hint::black_box;
 
 use voxcast::camera::{Camera, Orbit};
-use voxcast::classify::preset;
 use voxcast::phantom::Phantom;
-use voxcast::render::{render, Mode, RenderSettings};
+use voxcast::render::{render, Mode, RenderSettings, Traversal};
 use voxcast::sample::{Sampler, Trilinear, VoxelGrid};
 use voxcast::shade::BlinnPhong;
 use voxcast::{TransferFunction, VoxelData, VoxelType};
@@ -33,26 +34,58 @@ fn sampler(c: &mut Criterion) {
     group.finish();
 }
 
+/// The TF for Marschner–Lobb: visible only between 90 and 170.
+fn ml_tf(range: &voxcast::volume::ValueRange) -> TransferFunction {
+    let text = include_str!("../../../examples/tf/marschner-lobb.json");
+    TransferFunction::from_json_str(text, range).unwrap()
+}
+
+/// The acceleration matrix on a fixed volume and view: traversal × empty-space skipping ×
+/// early ray termination × mode. Names read `mode/traversal/skip-on|off/ert-on|off`;
+/// throughput is rays (pixels) per second.
 fn frames(c: &mut Criterion) {
     let volume = Phantom::MarschnerLobb.generate(128, VoxelType::U8).unwrap();
     let orbit = Orbit { azimuth: 30.0, elevation: 20.0, ..Orbit::default() };
     let camera = Camera::orbit(volume.geometry(), &orbit, 256, 256).unwrap();
     let range = volume.value_range();
-    let dvr_tf = preset("grey", &range).unwrap();
+    let dvr_tf = ml_tf(&range);
     let mip_tf = TransferFunction::grey_ramp(range.min, range.max);
-    let mut group = c.benchmark_group("frame_128cubed_256x256");
+    let mut group = c.benchmark_group("ml128_256x256");
     group.sample_size(10);
     group.throughput(Throughput::Elements((camera.width() * camera.height()) as u64));
-    let cases = [
+    let modes = [
         ("dvr", Mode::Dvr, None, &dvr_tf),
         ("dvr_shaded", Mode::Dvr, Some(BlinnPhong::default()), &dvr_tf),
         ("mip", Mode::Mip, None, &mip_tf),
     ];
-    for (name, mode, shading, tf) in cases {
-        let settings = RenderSettings { mode, shading, ..RenderSettings::default() };
-        group.bench_with_input(BenchmarkId::from_parameter(name), &settings, |b, s| {
-            b.iter(|| render(&volume, &camera, tf, s).unwrap())
-        });
+    let traversals = [("uniform", Traversal::Uniform), ("dda", Traversal::Dda)];
+    for (name, mode, shading, tf) in modes {
+        for (traversal_name, traversal) in traversals {
+            for skip in [true, false] {
+                for ert in [true, false] {
+                    // Skipping is implemented for uniform traversal; ERT only matters for DVR.
+                    if (skip && traversal != Traversal::Uniform) || (!ert && mode == Mode::Mip) {
+                        continue;
+                    }
+                    let settings = RenderSettings {
+                        mode,
+                        shading,
+                        traversal,
+                        empty_space_skipping: skip,
+                        early_ray_termination: if ert { 0.99 } else { 1.0 },
+                        ..RenderSettings::default()
+                    };
+                    let id = format!(
+                        "{name}/{traversal_name}/skip-{}/ert-{}",
+                        if skip { "on" } else { "off" },
+                        if ert { "on" } else { "off" }
+                    );
+                    group.bench_with_input(BenchmarkId::from_parameter(id), &settings, |b, s| {
+                        b.iter(|| render(&volume, &camera, tf, s).unwrap())
+                    });
+                }
+            }
+        }
     }
     group.finish();
 }

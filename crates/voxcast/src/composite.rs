@@ -148,6 +148,13 @@ pub trait Reducer {
     fn add(&mut self, value: f32) -> ControlFlow<()>;
     /// The reduced value, `None` when the ray took no sample.
     fn value(&self) -> Option<f32>;
+    /// True when no value in `[min, max]` can change the result from here on (empty-space
+    /// skipping). The default never skips.
+    #[inline(always)]
+    fn can_skip(&self, range: [f32; 2]) -> bool {
+        let _ = range;
+        false
+    }
 }
 
 /// Maximum intensity projection.
@@ -188,6 +195,10 @@ impl Reducer for Maximum {
     fn value(&self) -> Option<f32> {
         (self.0 != f32::NEG_INFINITY).then_some(self.0)
     }
+    #[inline(always)]
+    fn can_skip(&self, range: [f32; 2]) -> bool {
+        range[1] <= self.0
+    }
 }
 
 impl Reducer for Minimum {
@@ -201,6 +212,10 @@ impl Reducer for Minimum {
     }
     fn value(&self) -> Option<f32> {
         (self.0 != f32::INFINITY).then_some(self.0)
+    }
+    #[inline(always)]
+    fn can_skip(&self, range: [f32; 2]) -> bool {
+        range[0] >= self.0
     }
 }
 

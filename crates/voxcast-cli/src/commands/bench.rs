@@ -61,6 +61,11 @@ impl BenchCommand {
         };
         let min = sorted[0];
         let samples_per_s = stats.samples as f64 / (median / 1e3);
+        let share = |n: u64, of: u64| if of == 0 { 0.0 } else { n as f64 / of as f64 };
+        // Rays that met the volume are the ones that could terminate; skipped positions are a
+        // share of all the positions the rays would have sampled.
+        let terminated = share(stats.terminated, stats.rays);
+        let skipped = share(stats.skipped, stats.samples + stats.skipped);
         if self.json {
             let out = json!({
                 "median_ms": median,
@@ -68,6 +73,13 @@ impl BenchCommand {
                 "samples": stats.samples,
                 "samples_per_s": samples_per_s,
                 "rays": stats.rays,
+                "rays_terminated_early": stats.terminated,
+                "terminated_share": terminated,
+                "samples_skipped": stats.skipped,
+                "skipped_share": skipped,
+                "strategy": settings.strategy.name(),
+                "traversal": settings.traversal.to_string(),
+                "empty_space_skipping": settings.empty_space_skipping,
                 "frames": frames,
                 "threads": pool_threads,
                 "width": camera.width(),
@@ -76,11 +88,13 @@ impl BenchCommand {
             outln!("{}", serde_json::to_string_pretty(&out)?);
         } else {
             outln!(
-                "{}x{} on {pool_threads} thread(s), {frames} frames: median {median:.2} ms, min {min:.2} ms, {} samples/frame, {:.1} Msamples/s",
+                "{}x{} on {pool_threads} thread(s), {frames} frames: median {median:.2} ms, min {min:.2} ms, {} samples/frame, {:.1} Msamples/s, {:.1} % of rays terminated early, {:.1} % of sample positions skipped",
                 camera.width(),
                 camera.height(),
                 stats.samples,
-                samples_per_s / 1e6
+                samples_per_s / 1e6,
+                100.0 * terminated,
+                100.0 * skipped
             );
         }
         Ok(())

@@ -1,12 +1,14 @@
 //! `voxcast compare`: one view rendered as slice, isosurface, MIP, LMIP, average and DVR, side
-//! by side on one sheet, each panel labelled with its mode and render time.
+//! by side on one sheet, each panel labelled with its mode and render time; with
+//! `--strategies`, one scene rendered by every strategy, each panel labelled with its time
+//! and its difference to ray casting.
 
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use voxcast::render::Mode;
+use voxcast::render::{Mode, Strategy};
 use voxcast::Image;
 use voxcast_io::png::{write_png, BitDepth};
 
@@ -34,11 +36,19 @@ pub struct CompareCommand {
     /// Worker threads (0: all cores)
     #[arg(long)]
     threads: Option<usize>,
+    /// One panel per strategy (raycast, splat, slice2d, slice3d, shear-warp, fourier) for the
+    /// scene's mode, labelled with the RMS difference to ray casting and the PSNR; fourier
+    /// makes X-ray projections, so its panel renders (and compares) the average mode
+    #[arg(long)]
+    strategies: bool,
 }
 
 impl CompareCommand {
     /// Renders the panels and writes the sheet.
     pub fn run(self) -> Result<()> {
+        if self.strategies {
+            return self.run_strategies();
+        }
         let mut base = load_scene(&self.scene, self.scene_file.as_deref())?;
         base.mode = None;
         let volume = base.open_volume()?;
@@ -65,6 +75,96 @@ impl CompareCommand {
         write_png(&sheet, &self.output, BitDepth::Eight, false)?;
         Ok(())
     }
+}
+
+impl CompareCommand {
+    /// `--strategies`: the scene by every strategy, against ray casting.
+    fn run_strategies(&self) -> Result<()> {
+        let mut base = load_scene(&self.scene, self.scene_file.as_deref())?;
+        if base.strategy.is_some() {
+            anyhow::bail!("--strategies renders every strategy; leave out --strategy");
+        }
+        let volume = base.open_volume()?;
+        if base.size.is_none() && base.view.is_none() {
+            base.size = Some(Size(256, 256));
+        }
+        let render = |scene: &SceneArgs| -> Result<(Image, f64)> {
+            let settings = scene.settings_for(&volume)?;
+            let tf = scene.transfer_function(&volume)?;
+            let camera = scene.camera(&volume)?;
+            let start = Instant::now();
+            let (image, _) =
+                with_threads(self.threads, || voxcast::render(&volume, &camera, &tf, &settings))??;
+            Ok((image, start.elapsed().as_secs_f64() * 1e3))
+        };
+        let mode = base.mode.unwrap_or_default();
+        let mut references: Vec<(Mode, Image)> = Vec::new();
+        let mut panels = Vec::with_capacity(Strategy::ALL.len());
+        for strategy in Strategy::ALL {
+            let mut scene = base.clone();
+            scene.strategy = Some(strategy);
+            // Fourier rendering makes X-ray projections only.
+            let panel_mode = if strategy == Strategy::Fourier { Mode::Average } else { mode };
+            if panel_mode != mode {
+                scene = panel_scene(&scene, panel_mode, 0.0);
+                scene.strategy = Some(strategy);
+                scene.shading = None;
+            }
+            let reference = match references.iter().find(|(m, _)| *m == panel_mode) {
+                Some((_, image)) => image.clone(),
+                None => {
+                    let mut r = scene.clone();
+                    r.strategy = Some(Strategy::RayCast);
+                    let (image, _) = render(&r).context("ray-cast reference")?;
+                    references.push((panel_mode, image.clone()));
+                    image
+                }
+            };
+            let name = strategy.name();
+            let (image, label) = match render(&scene) {
+                Ok((image, ms)) => {
+                    let (rms, psnr) = difference(&image, &reference);
+                    let label = if strategy == Strategy::RayCast {
+                        format!("{name}  {ms:.0} ms")
+                    } else if psnr.is_finite() {
+                        format!("{name}  {ms:.0} ms  rms {rms:.1}  {psnr:.1} dB")
+                    } else {
+                        format!("{name}  {ms:.0} ms  identical")
+                    };
+                    (image, label)
+                }
+                Err(e) => {
+                    let (w, h) = (reference.width(), reference.height());
+                    let grey = vec![glam::Vec4::new(0.2, 0.2, 0.2, 1.0); w * h];
+                    eprintln!("note: {name}: {e:#}");
+                    (Image::from_associated(w, h, grey), format!("{name}: not for this scene"))
+                }
+            };
+            let label = if panel_mode != mode {
+                format!("{label} ({})", mode_name(panel_mode))
+            } else {
+                label
+            };
+            panels.push((image, label));
+        }
+        write_png(&assemble(&panels), &self.output, BitDepth::Eight, false)?;
+        Ok(())
+    }
+}
+
+/// RMS difference in 8-bit levels over the colour channels of two same-sized images (as
+/// displayed over their background), and the PSNR in dB (infinite when equal).
+pub fn difference(a: &Image, b: &Image) -> (f64, f64) {
+    let sum: f64 = a
+        .pixels()
+        .iter()
+        .zip(b.pixels())
+        .map(|(p, q)| ((p.truncate() * p.w) - (q.truncate() * q.w)).length_squared() as f64)
+        .sum();
+    let mse = sum / (3 * a.pixels().len().max(1)) as f64;
+    let rms = 255.0 * mse.sqrt();
+    let psnr = if mse > 0.0 { 10.0 * (1.0 / mse).log10() } else { f64::INFINITY };
+    (rms, psnr)
 }
 
 /// The scene of one panel: the shared view with the mode's own options.

@@ -29,7 +29,14 @@ pub struct TransferLut {
     scale: f32,
     last: usize,
     entries: Vec<Vec4>,
+    /// `visible_before[e]`: how many of the entries before `e` have opacity above zero.
+    visible_before: Vec<u32>,
+    /// The largest opacity of each run of [`CHUNK`] entries.
+    chunk_max: Vec<f32>,
 }
+
+/// Entries per chunk of [`TransferLut::max_opacity`]'s summary.
+const CHUNK: usize = 64;
 
 impl TransferLut {
     /// Bakes `tf` over `[lo, hi]` with `entries` entries (at least 2), the opacity corrected
@@ -52,8 +59,24 @@ impl TransferLut {
         let entries = entries.max(2);
         let hi = if hi > lo { hi } else { lo + 1.0 };
         let step = (hi - lo) / (entries - 1) as f64;
-        let table = (0..entries).map(|e| f(lo + e as f64 * step)).collect();
-        TransferLut { lo: lo as f32, scale: (1.0 / step) as f32, last: entries - 1, entries: table }
+        let table: Vec<Vec4> = (0..entries).map(|e| f(lo + e as f64 * step)).collect();
+        let mut visible_before = Vec::with_capacity(entries + 1);
+        let mut count = 0u32;
+        visible_before.push(0);
+        for e in &table {
+            count += u32::from(e.w > 0.0);
+            visible_before.push(count);
+        }
+        let chunk_max =
+            table.chunks(CHUNK).map(|c| c.iter().map(|e| e.w).fold(0.0, f32::max)).collect();
+        TransferLut {
+            lo: lo as f32,
+            scale: (1.0 / step) as f32,
+            last: entries - 1,
+            entries: table,
+            visible_before,
+            chunk_max,
+        }
     }
 
     /// The number of entries [`TransferLut::for_range`] uses for a volume's range and type.
@@ -101,6 +124,38 @@ impl TransferLut {
         a + (b - a) * f
     }
 
+    /// True when some value in `[lo, hi]` can look up a non-zero opacity: an entry that
+    /// [`TransferLut::lookup`] interpolates for a value in the range, widened by `margin`
+    /// entries on each side, has opacity above zero.
+    pub fn any_visible(&self, lo: f32, hi: f32, margin: usize) -> bool {
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            // An empty or NaN range: only NaN can reach it, and NaN looks up the first entry.
+            return self.entries[0].w > 0.0;
+        }
+        let index = |v: f32| ((v - self.lo) * self.scale).max(0.0).min(self.last as f32);
+        let a = (index(lo).floor() as usize).saturating_sub(margin);
+        let b = (index(hi).ceil() as usize + margin).min(self.last);
+        self.visible_before[b + 1] > self.visible_before[a]
+    }
+
+    /// The largest opacity [`TransferLut::lookup`] can give for a value in `[lo, hi]`.
+    pub fn max_opacity(&self, lo: f32, hi: f32) -> f32 {
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            return self.entries[0].w;
+        }
+        let index = |v: f32| ((v - self.lo) * self.scale).max(0.0).min(self.last as f32);
+        let (a, b) = (index(lo).floor() as usize, (index(hi).ceil() as usize).min(self.last));
+        let entry_max = |r: std::ops::RangeInclusive<usize>| {
+            self.entries[r].iter().map(|e| e.w).fold(0.0, f32::max)
+        };
+        let (ca, cb) = (a / CHUNK, b / CHUNK);
+        if ca == cb {
+            return entry_max(a..=b);
+        }
+        let ends = entry_max(a..=(ca + 1) * CHUNK - 1).max(entry_max(cb * CHUNK..=b));
+        self.chunk_max[ca + 1..cb].iter().copied().fold(ends, f32::max)
+    }
+
     /// True when every entry is fully transparent.
     pub fn is_invisible(&self) -> bool {
         self.entries.iter().all(|e| e.w <= 0.0)
@@ -146,6 +201,41 @@ mod tests {
             assert!(((1.0 - (1.0 - half).powi(2)) - a).abs() < 1e-6);
         }
         assert_eq!(corrected_opacity(1.0, 0.25), 1.0);
+    }
+
+    #[test]
+    fn visibility_follows_the_interpolated_entries() {
+        let tf = TransferFunction::new(
+            vec![ColorPoint { value: 0.0, rgb: [1.0, 1.0, 1.0] }],
+            vec![
+                OpacityPoint { value: 0.0, alpha: 0.0 },
+                OpacityPoint { value: 100.0, alpha: 0.0 },
+                OpacityPoint { value: 101.0, alpha: 0.5 },
+                OpacityPoint { value: 102.0, alpha: 0.0 },
+            ],
+        )
+        .unwrap();
+        let lut = TransferLut::for_range(&tf, 0.0, 255.0, VoxelType::U8, 1.0);
+        assert!(!lut.any_visible(0.0, 100.0, 0));
+        assert!(lut.any_visible(0.0, 100.01, 0));
+        assert!(lut.any_visible(101.0, 101.0, 0));
+        assert!(!lut.any_visible(102.0, 255.0, 0));
+        assert!(lut.any_visible(102.0, 255.0, 1));
+        assert!(lut.any_visible(f32::NEG_INFINITY, f32::INFINITY, 0));
+        assert!(!lut.any_visible(-50.0, -10.0, 0));
+        assert_eq!(lut.max_opacity(0.0, 255.0), 0.5);
+        assert_eq!(lut.max_opacity(0.0, 100.0), 0.0);
+        assert_eq!(lut.max_opacity(100.5, 100.5), 0.5);
+        // Brute force: the test agrees with lookups over a fine sweep of each range.
+        for (lo, hi) in [(0.0f32, 100.5), (99.0, 100.0), (101.5, 103.0), (102.0, 102.0)] {
+            let seen = (0..=1000).any(|s| lut.lookup(lo + (hi - lo) * s as f32 / 1000.0).w > 0.0);
+            assert!(!seen || lut.any_visible(lo, hi, 0), "{lo}..{hi}");
+        }
+        // Across chunks of a wide table.
+        let wide = TransferLut::sampled(0.0, 4095.0, 4096, |v| Vec4::new(0.0, 0.0, 0.0, v as f32));
+        assert_eq!(wide.max_opacity(10.0, 3000.2), 3001.0);
+        assert_eq!(wide.max_opacity(63.0, 64.0), 64.0);
+        assert_eq!(wide.max_opacity(0.0, 5000.0), 4095.0);
     }
 
     #[test]

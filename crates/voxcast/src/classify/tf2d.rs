@@ -318,6 +318,17 @@ impl TransferLut2d {
         }
     }
 
+    /// True when some value in `[lo, hi]` is visible at some gradient magnitude (see
+    /// [`TransferLut::any_visible`]).
+    pub fn any_visible(&self, lo: f32, hi: f32, margin: usize) -> bool {
+        self.rows.iter().any(|r| r.any_visible(lo, hi, margin))
+    }
+
+    /// The largest opacity a value in `[lo, hi]` can have at any gradient magnitude.
+    pub fn max_opacity(&self, lo: f32, hi: f32) -> f32 {
+        self.rows.iter().map(|r| r.max_opacity(lo, hi)).fold(0.0, f32::max)
+    }
+
     /// Colour and corrected opacity at (value, gradient magnitude).
     #[inline(always)]
     pub fn lookup(&self, value: f32, gradient: f32) -> Vec4 {

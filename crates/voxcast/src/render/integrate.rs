@@ -10,6 +10,7 @@ use std::marker::PhantomData;
 use std::ops::ControlFlow;
 
 use super::iso::{crosses, refine, IsoSurface};
+use super::skip::Block;
 use crate::classify::lut::TransferLut;
 use crate::classify::preintegrated::PreintegratedLut;
 use crate::classify::tf2d::TransferLut2d;
@@ -51,6 +52,19 @@ pub(crate) trait Integrator: Sync {
     }
     /// The pixel, associated RGBA.
     fn finish(&self, state: Self::State) -> Vec4;
+    /// True when no sample in `block` can change the ray's result from `state` on (empty-space
+    /// skipping). The default never skips.
+    #[inline(always)]
+    fn skippable(&self, state: &Self::State, block: Block) -> bool {
+        let _ = (state, block);
+        false
+    }
+    /// Called after a leap whose last skipped sample was at `p`; returns the samples it took.
+    #[inline(always)]
+    fn after_skip<S: Sampler>(&self, state: &mut Self::State, sampler: &S, p: Vec3) -> u64 {
+        let _ = (state, sampler, p);
+        0
+    }
 }
 
 /// A compositor that can be started for a ray.
@@ -212,6 +226,11 @@ impl<C: StartCompositor, K: Classify> Integrator for Emission<'_, C, K> {
     fn finish(&self, (compositor, _): Self::State) -> Vec4 {
         compositor.finish(self.background)
     }
+
+    #[inline(always)]
+    fn skippable(&self, _: &Self::State, block: Block) -> bool {
+        !block.visible
+    }
 }
 
 /// Shows a value through the TF (its own opacity, no step correction) over the background.
@@ -250,6 +269,11 @@ impl<R: Reducer> Integrator for Projection<'_, R> {
 
     fn finish(&self, reducer: R) -> Vec4 {
         show_value(self.lut, reducer.value(), self.background)
+    }
+
+    #[inline(always)]
+    fn skippable(&self, reducer: &R, block: Block) -> bool {
+        reducer.can_skip(block.range)
     }
 }
 
@@ -311,5 +335,16 @@ impl Integrator for FirstHit<'_> {
 
     fn finish(&self, st: HitState) -> Vec4 {
         st.compositor.finish(self.background)
+    }
+
+    #[inline(always)]
+    fn skippable(&self, _: &HitState, block: Block) -> bool {
+        !block.visible
+    }
+
+    /// The next segment starts at the last skipped sample.
+    fn after_skip<S: Sampler>(&self, st: &mut HitState, sampler: &S, p: Vec3) -> u64 {
+        st.previous = Some((p, sampler.value(p)));
+        1
     }
 }

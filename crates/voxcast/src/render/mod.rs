@@ -12,8 +12,10 @@ mod dda;
 pub mod fourier;
 mod integrate;
 pub mod iso;
+pub mod progressive;
 pub mod raycast;
 pub mod shear_warp;
+mod skip;
 pub mod slicing;
 pub mod splat;
 mod strategy;
@@ -163,6 +165,9 @@ pub struct RenderSettings {
     pub traversal: Traversal,
     /// Leap over macrocells the transfer function makes invisible (ray casting).
     pub empty_space_skipping: bool,
+    /// DVR ray casting: in macrocells whose largest step-corrected opacity is low, take
+    /// every second or fourth sample, its opacity corrected for the longer step.
+    pub adaptive_step: bool,
 }
 
 impl Default for RenderSettings {
@@ -184,6 +189,7 @@ impl Default for RenderSettings {
             strategy: Strategy::RayCast,
             traversal: Traversal::Uniform,
             empty_space_skipping: true,
+            adaptive_step: false,
         }
     }
 }

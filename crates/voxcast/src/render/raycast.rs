@@ -16,6 +16,7 @@ use super::integrate::{
     show_value, Classify, Classify2d, Emission, FirstHit, Integrator, PostClassify, PreIntegrate,
     Projection, RayContext, StartCompositor, WorldGradient,
 };
+use super::skip::SkipGrid;
 use super::{Classification, Mode, Order, RenderError, RenderSettings, RenderStats, Traversal};
 use crate::camera::{Camera, Projection as CameraProjection, Ray};
 use crate::classify::lut::TransferLut;
@@ -25,8 +26,9 @@ use crate::classify::TransferFunction;
 use crate::composite::{BackToFront, FrontToBack, LocalMaximum, Maximum, Mean, Minimum, Reducer};
 use crate::image::Image;
 use crate::sample::{Filter, Nearest, Sampler, Trilinear, VoxelGrid};
-use crate::volume::{Geometry, Volume, Voxel};
+use crate::volume::{Geometry, Macrocells, Volume, Voxel, MACROCELL};
 use crate::with_voxels;
+use std::sync::Arc;
 
 /// Tile side in pixels: the unit of parallel work.
 const TILE: usize = 16;
@@ -50,6 +52,38 @@ pub fn render_cancellable(
     settings: &RenderSettings,
     cancel: Option<&AtomicBool>,
 ) -> Result<(Image, RenderStats), RenderError> {
+    let (pixels, stats) = render_lattice(volume, camera, tf, settings, cancel, Lattice::ALL)?;
+    Ok((Image::from_associated(camera.width(), camera.height(), pixels), stats))
+}
+
+/// The pixels of a progressive-refinement level: those on a lattice of `spacing` pixels and
+/// not on the `coarser` lattice already rendered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct Lattice {
+    pub spacing: usize,
+    pub coarser: Option<usize>,
+}
+
+impl Lattice {
+    /// Every pixel.
+    pub const ALL: Lattice = Lattice { spacing: 1, coarser: None };
+
+    #[inline]
+    fn selects(self, x: usize, y: usize) -> bool {
+        let on = |s: usize| x.is_multiple_of(s) && y.is_multiple_of(s);
+        on(self.spacing) && !self.coarser.is_some_and(on)
+    }
+}
+
+/// Renders the pixels `lattice` selects (the others are left zero): associated RGBA.
+pub(super) fn render_lattice(
+    volume: &Volume,
+    camera: &Camera,
+    tf: &TransferFunction,
+    settings: &RenderSettings,
+    cancel: Option<&AtomicBool>,
+    lattice: Lattice,
+) -> Rendered {
     settings.validate_for(volume)?;
     if let (Traversal::Template(_), CameraProjection::Perspective) =
         (settings.traversal, camera.projection())
@@ -73,10 +107,11 @@ pub fn render_cancellable(
         tf,
         lut: &lut,
         cancel,
+        macrocells: (settings.empty_space_skipping || settings.adaptive_step)
+            .then(|| volume.macrocells()),
+        lattice,
     };
-    let (pixels, stats) =
-        with_voxels!(volume.data(), v => frame.with_filter(VoxelGrid::new(v, geometry)))?;
-    Ok((Image::from_associated(camera.width(), camera.height(), pixels), stats))
+    with_voxels!(volume.data(), v => frame.with_filter(VoxelGrid::new(v, geometry)))
 }
 
 /// One frame's fixed inputs, while the generic parts are chosen.
@@ -88,6 +123,10 @@ pub(super) struct Frame<'a> {
     pub tf: &'a TransferFunction,
     pub lut: &'a TransferLut,
     pub cancel: Option<&'a AtomicBool>,
+    /// The volume's macrocells when empty-space skipping is on.
+    pub macrocells: Option<Arc<Macrocells>>,
+    /// The pixels to render (progressive refinement); [`Lattice::ALL`] otherwise.
+    pub lattice: Lattice,
 }
 
 /// Associated RGBA pixels (row 0 at the top) and the frame's counts.
@@ -148,7 +187,10 @@ impl Frame<'_> {
                     early_ray_termination: s.early_ray_termination,
                     background: s.background,
                 };
-                self.run(sampler, &hit, false)
+                let skip = self.pair_skip_grid(|r| {
+                    surfaces.iter().any(|s| r[0] <= s.value && s.value <= r[1])
+                });
+                self.run(sampler, &hit, false, skip.as_ref())
             }
             Mode::Slice => self.march(|ray, _| Traced {
                 pixel: self.slice(sampler, &ray),
@@ -165,23 +207,66 @@ impl Frame<'_> {
             threshold: self.settings.lmip_threshold,
             reducer: PhantomData,
         };
-        self.run(sampler, &p, false)
+        // The reducers that can skip judge blocks by their range alone.
+        let skips = matches!(self.settings.mode, Mode::Mip | Mode::Minip);
+        let skip = if skips { self.skip_grid(false, |_| true) } else { None };
+        self.run(sampler, &p, false, skip.as_ref())
+    }
+
+    /// The frame's skip grid when empty-space skipping or the adaptive step is on, blocks
+    /// visible where `visible(range)` (all of them when skipping is off).
+    fn skip_grid(&self, dilated: bool, visible: impl Fn([f32; 2]) -> bool) -> Option<SkipGrid<'_>> {
+        let cells = self.macrocells.as_deref()?;
+        let dims = self.volume.dims();
+        Some(if self.settings.empty_space_skipping {
+            SkipGrid::new(cells, dims, dilated, visible)
+        } else {
+            SkipGrid::new(cells, dims, dilated, |_| true)
+        })
+    }
+
+    /// Adds the adaptive step's strides to a DVR skip grid when the settings ask for it.
+    fn adaptive<'g>(
+        &self,
+        grid: Option<SkipGrid<'g>>,
+        max_opacity: impl Fn([f32; 2]) -> f32,
+    ) -> Option<SkipGrid<'g>> {
+        match grid {
+            Some(g) if self.settings.adaptive_step => Some(g.with_strides(max_opacity)),
+            other => other,
+        }
+    }
+
+    /// [`Frame::skip_grid`] for integrators of sample pairs: dilated ranges, and none when a
+    /// step is longer than a block.
+    fn pair_skip_grid(&self, visible: impl Fn([f32; 2]) -> bool) -> Option<SkipGrid<'_>> {
+        if self.settings.step > MACROCELL as f64 {
+            return None;
+        }
+        self.skip_grid(true, visible)
     }
 
     fn with_classification<S: Sampler>(&self, sampler: &S) -> Rendered {
         let geometry = self.geometry();
         let range = self.volume.value_range();
         let step = self.settings.step * geometry.min_spacing();
+        let lut = self.lut;
         match &self.settings.classification {
-            Classification::PostClassified => self.with_order(sampler, PostClassify(self.lut)),
+            Classification::PostClassified => {
+                let skip = self.skip_grid(false, |r| lut.any_visible(r[0], r[1], 0));
+                let skip = self.adaptive(skip, |r| lut.max_opacity(r[0], r[1]));
+                self.with_order(sampler, PostClassify(self.lut), skip)
+            }
             Classification::PreIntegrated => {
                 let unit = self.tf.unit_distance().unwrap_or_else(|| geometry.min_spacing());
                 let table = PreintegratedLut::bake(self.tf, range.min, range.max, step / unit);
-                self.with_order(sampler, PreIntegrate(&table))
+                // The slab table sees the TF between entries: widen the test by one entry.
+                let skip = self.pair_skip_grid(|r| lut.any_visible(r[0], r[1], 1));
+                self.with_order(sampler, PreIntegrate(&table), skip)
             }
             Classification::TwoD(tf2d) => {
                 let unit = tf2d.unit_distance().unwrap_or_else(|| geometry.min_spacing());
-                let span = tf2d.gradient_span(max_gradient_estimate(self.volume));
+                let span = tf2d.gradient_span(self.volume.max_gradient_with(max_gradient_estimate));
                 let table = TransferLut2d::bake(
                     tf2d,
                     range.min,
@@ -190,20 +275,27 @@ impl Frame<'_> {
                     span,
                     step / unit,
                 );
-                self.with_order(sampler, Classify2d(&table))
+                let skip = self.skip_grid(false, |r| table.any_visible(r[0], r[1], 0));
+                let skip = self.adaptive(skip, |r| table.max_opacity(r[0], r[1]));
+                self.with_order(sampler, Classify2d(&table), skip)
             }
         }
     }
 
-    fn with_order<S: Sampler, K: Classify>(&self, sampler: &S, classify: K) -> Rendered {
+    fn with_order<S: Sampler, K: Classify>(
+        &self,
+        sampler: &S,
+        classify: K,
+        skip: Option<SkipGrid<'_>>,
+    ) -> Rendered {
         match self.settings.order {
             Order::FrontToBack => {
                 let e = self.emission::<FrontToBack, K>(classify);
-                self.run(sampler, &e, false)
+                self.run(sampler, &e, false, skip.as_ref())
             }
             Order::BackToFront => {
                 let e = self.emission::<BackToFront, K>(classify);
-                self.run(sampler, &e, true)
+                self.run(sampler, &e, true, skip.as_ref())
             }
         }
     }
@@ -228,11 +320,12 @@ impl Frame<'_> {
         sampler: &S,
         integrator: &I,
         reverse: bool,
+        skip: Option<&SkipGrid<'_>>,
     ) -> Rendered {
         match self.settings.traversal {
-            Traversal::Uniform => {
-                self.march(|ray, jitter| self.trace(sampler, integrator, ray, jitter, reverse))
-            }
+            Traversal::Uniform => self.march(|ray, jitter| {
+                self.trace_skipping(sampler, integrator, ray, jitter, reverse, skip)
+            }),
             Traversal::Dda => {
                 self.march(|ray, jitter| self.trace_dda(sampler, integrator, ray, jitter, reverse))
             }
@@ -260,6 +353,10 @@ impl Frame<'_> {
                 let mut stats = RenderStats::default();
                 for y in y0..y1 {
                     for x in x0..x1 {
+                        if !self.lattice.selects(x, y) {
+                            out.push(Vec4::ZERO);
+                            continue;
+                        }
                         let jitter = if self.settings.jitter { jitter_fraction(x, y) } else { 0.0 };
                         let traced = trace(self.camera.ray(x, y), jitter);
                         stats.add(&traced);
@@ -285,7 +382,7 @@ impl Frame<'_> {
         Ok((pixels, stats))
     }
 
-    /// One ray: clip, sample in order, finish. Returns the pixel and the samples taken.
+    /// One ray: clip, sample in order, finish.
     #[inline]
     pub(super) fn trace<S: Sampler, I: Integrator>(
         &self,
@@ -295,6 +392,21 @@ impl Frame<'_> {
         jitter: f64,
         reverse: bool,
     ) -> Traced {
+        self.trace_skipping(sampler, integrator, ray, jitter, reverse, None)
+    }
+
+    /// [`Frame::trace`], leaping over the blocks of `skip` that the integrator finds it can
+    /// skip. The samples taken are a subset of the unskipped ones, at the same positions.
+    #[inline]
+    fn trace_skipping<S: Sampler, I: Integrator>(
+        &self,
+        sampler: &S,
+        integrator: &I,
+        ray: Ray,
+        jitter: f64,
+        reverse: bool,
+        skip: Option<&SkipGrid<'_>>,
+    ) -> Traced {
         let segment = self.space.clip_offset(&ray, jitter);
         let step = segment.map_or(Vec3::ZERO, |s| s.step);
         let mut state = integrator.begin(RayContext { light: -ray.dir.as_vec3(), step });
@@ -302,13 +414,55 @@ impl Frame<'_> {
             return Traced { pixel: integrator.finish(state), ..Traced::default() };
         };
         let mut traced = Traced::default();
-        for s in 0..segment.count {
-            let i = if reverse { segment.count - 1 - s } else { s };
-            let p = segment.start + segment.step * i as f32;
-            traced.samples += 1;
-            if integrator.sample(&mut state, sampler, p).is_break() {
-                traced.terminated = true;
-                break;
+        let count = segment.count;
+        let direction = if reverse { -segment.step } else { segment.step };
+        let at = |s: u32| {
+            let i = if reverse { count - 1 - s } else { s };
+            segment.start + segment.step * i as f32
+        };
+        let Some(grid) = skip else {
+            for s in 0..count {
+                traced.samples += 1;
+                if integrator.sample(&mut state, sampler, at(s)).is_break() {
+                    traced.terminated = true;
+                    break;
+                }
+            }
+            traced.pixel = integrator.finish(state);
+            return traced;
+        };
+        // Block by block: the decision is taken where the ray enters a block, for the run of
+        // samples that certainly stay in it.
+        let mut s = 0;
+        'ray: while s < count {
+            let p = at(s);
+            let (block, c) = grid.block(p);
+            let run = grid.samples_inside(p, direction, c).min(count - 1 - s) + 1;
+            if integrator.skippable(&state, block) {
+                traced.skipped += u64::from(run);
+                s += run;
+                if s < count {
+                    traced.samples += integrator.after_skip(&mut state, sampler, at(s - 1));
+                }
+                continue;
+            }
+            let end = s + run;
+            // Adaptive step: one sample for up to `stride` steps inside the block.
+            let stride = block.stride;
+            while s < end {
+                let w = stride.min(end - s);
+                traced.samples += 1;
+                traced.skipped += u64::from(w - 1);
+                let flow = if stride > 1 {
+                    integrator.sample_weighted(&mut state, sampler, at(s), w as f32)
+                } else {
+                    integrator.sample(&mut state, sampler, at(s))
+                };
+                if flow.is_break() {
+                    traced.terminated = true;
+                    break 'ray;
+                }
+                s += w;
             }
         }
         traced.pixel = integrator.finish(state);

@@ -155,9 +155,10 @@ impl<T: Voxel> Sampler for Trilinear<'_, T> {
     #[inline(always)]
     fn value(&self, p: Vec3) -> f32 {
         let g = &self.0;
-        let x = p.x.clamp(0.0, g.hi[0]);
-        let y = p.y.clamp(0.0, g.hi[1]);
-        let z = p.z.clamp(0.0, g.hi[2]);
+        // max/min rather than clamp: no check of the bounds' order, and NaN goes to 0.
+        let x = p.x.max(0.0).min(g.hi[0]);
+        let y = p.y.max(0.0).min(g.hi[1]);
+        let z = p.z.max(0.0).min(g.hi[2]);
         // Lower corner, kept one below the top so that the upper corner exists; the
         // fraction then reaches 1 at the last voxel. Along an axis of one voxel the stride
         // is 0 and both corners are the same voxel.

@@ -2,14 +2,17 @@
 
 mod cells;
 mod geometry;
+mod macrocells;
 mod stats;
 mod voxel;
 
 pub use cells::{corner_nodes, dual_grid};
 pub use geometry::{validate_dims, Geometry, MAX_VOXELS};
+pub use macrocells::{Macrocells, MACROCELL};
 pub use stats::{Histogram, ValueRange};
 pub use voxel::{Voxel, VoxelType};
 
+use std::sync::{Arc, OnceLock};
 use thiserror::Error;
 
 /// What can be wrong with a volume being built.
@@ -113,6 +116,21 @@ pub struct Volume {
     geometry: Geometry,
     data: VoxelData,
     range: ValueRange,
+    derived: Derived,
+}
+
+/// What is computed from the voxels on first use and kept with them.
+#[derive(Debug, Clone, Default)]
+struct Derived {
+    macrocells: OnceLock<Arc<Macrocells>>,
+    max_gradient: OnceLock<f64>,
+}
+
+impl PartialEq for Derived {
+    /// Derived data follows from the voxels: it never makes two volumes differ.
+    fn eq(&self, _: &Derived) -> bool {
+        true
+    }
 }
 
 impl Volume {
@@ -127,7 +145,7 @@ impl Volume {
             });
         }
         let range = with_voxels!(&data, v => ValueRange::of(v));
-        Ok(Volume { geometry, data, range })
+        Ok(Volume { geometry, data, range, derived: Derived::default() })
     }
 
     /// A volume whose voxel (i, j, k) is `f(i, j, k)`, stored as `ty`.
@@ -170,6 +188,17 @@ impl Volume {
     /// Voxel (i, j, k) as `f32`.
     pub fn value(&self, i: usize, j: usize, k: usize) -> f32 {
         self.data.value_f32(self.geometry.index(i, j, k))
+    }
+
+    /// The min/max macrocell grid, built on first use and kept.
+    pub fn macrocells(&self) -> Arc<Macrocells> {
+        self.derived.macrocells.get_or_init(|| Arc::new(Macrocells::build(self))).clone()
+    }
+
+    /// `f(self)`, computed on first use and kept: the largest central-difference gradient
+    /// magnitude, given how to compute it.
+    pub fn max_gradient_with(&self, f: impl FnOnce(&Volume) -> f64) -> f64 {
+        *self.derived.max_gradient.get_or_init(|| f(self))
     }
 }
 

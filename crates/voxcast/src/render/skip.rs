@@ -1,0 +1,157 @@
+//! Empty-space skipping over the volume's min/max macrocells ([`Macrocells`]).
+//!
+//! Per frame, the integrator's test marks which macrocells cannot change the pixel — for DVR
+//! those whose value range the TF makes fully transparent, for MIP those whose maximum is
+//! not above the ray's maximum so far — and a ray that finds its sample in such a block
+//! leaps to the first sample past the block's exit face (a DDA step over macrocells). The
+//! samples that remain are the same samples at the same positions as without skipping, so
+//! the image is unchanged: skipped samples would have contributed nothing.
+//!
+//! A sample's block is the block of the trilinear cell it is interpolated in (the cell the
+//! [`crate::sample::Trilinear`] sampler picks, clamped the same way), so its value lies in
+//! the block's range by construction; a nearest-neighbour sample reads a corner of that cell.
+//! Integrators that look at pairs of samples (pre-integration, isosurfaces) use the ranges
+//! dilated by one block, which bound the values on the whole segment to the next sample when
+//! the step is at most one block; for longer steps skipping is off.
+
+use glam::Vec3;
+
+use crate::volume::{Macrocells, MACROCELL};
+
+/// What an integrator may know about a block when it decides whether to skip it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Block {
+    /// False when this frame's classification makes every value of the block invisible
+    /// (over the dilated range for pair integrators).
+    pub visible: bool,
+    /// `[min, max]` of the values in the block.
+    pub range: [f32; 2],
+    /// Adaptive sampling: take every `stride`-th sample in the block, each standing for
+    /// `stride` steps (1: every sample).
+    pub stride: u32,
+}
+
+/// Adaptive step: blocks whose largest step-corrected opacity is at most this take every
+/// second sample…
+pub const ADAPTIVE_HALF: f32 = 0.02;
+/// …and at most this, every fourth.
+pub const ADAPTIVE_QUARTER: f32 = 0.005;
+
+/// One frame's view of the macrocells: which blocks the classification can see.
+#[derive(Debug, Clone)]
+pub(crate) struct SkipGrid<'a> {
+    cells: &'a Macrocells,
+    dims: [usize; 3],
+    hi: [f32; 3],
+    cell_hi: [usize; 3],
+    visible: Vec<bool>,
+    strides: Option<Vec<u8>>,
+}
+
+impl<'a> SkipGrid<'a> {
+    /// Marks each block visible where `visible(range)` holds, over the plain ranges or the
+    /// dilated ones. `dims` are the volume's.
+    pub fn new(
+        cells: &'a Macrocells,
+        dims: [usize; 3],
+        dilated: bool,
+        visible: impl Fn([f32; 2]) -> bool,
+    ) -> Self {
+        let ranges = if dilated { cells.dilated_ranges() } else { cells.ranges() };
+        SkipGrid {
+            cells,
+            dims: cells.dims(),
+            hi: dims.map(|n| (n - 1) as f32),
+            cell_hi: dims.map(|n| n.saturating_sub(2)),
+            visible: ranges.iter().map(|&r| visible(r)).collect(),
+            strides: None,
+        }
+    }
+
+    /// Adaptive sampling: each block's stride from the largest opacity its values can have
+    /// (2 at most [`ADAPTIVE_HALF`], 4 at most [`ADAPTIVE_QUARTER`]).
+    pub fn with_strides(mut self, max_opacity: impl Fn([f32; 2]) -> f32) -> Self {
+        let strides = self.cells.ranges().iter().map(|&r| {
+            let a = max_opacity(r);
+            if a <= ADAPTIVE_QUARTER {
+                4
+            } else if a <= ADAPTIVE_HALF {
+                2
+            } else {
+                1
+            }
+        });
+        self.strides = Some(strides.collect());
+        self
+    }
+
+    /// The share of blocks marked visible.
+    #[cfg(test)]
+    pub fn visible_share(&self) -> f64 {
+        self.visible.iter().filter(|&&v| v).count() as f64 / self.visible.len() as f64
+    }
+
+    /// The block of the cell that holds `p`, as (block coordinates, index).
+    #[inline(always)]
+    fn block_of(&self, p: Vec3) -> ([usize; 3], usize) {
+        let c = [0, 1, 2].map(|a| {
+            let x = p[a].max(0.0).min(self.hi[a]);
+            ((x as usize).min(self.cell_hi[a]) / MACROCELL).min(self.dims[a] - 1)
+        });
+        (c, self.cells.index(c[0], c[1], c[2]))
+    }
+
+    /// The block the sample at `p` reads.
+    #[inline(always)]
+    pub fn block(&self, p: Vec3) -> (Block, [usize; 3]) {
+        let (c, m) = self.block_of(p);
+        let stride = self.strides.as_ref().map_or(1, |s| u32::from(s[m]));
+        (Block { visible: self.visible[m], range: self.cells.ranges()[m], stride }, c)
+    }
+
+    /// How many further samples `p + j·step` (j = 1, 2, …) certainly stay in block `c`: those
+    /// at least a thousandth of a voxel inside its exit face.
+    #[inline]
+    pub fn samples_inside(&self, p: Vec3, step: Vec3, c: [usize; 3]) -> u32 {
+        let mut k = f32::INFINITY;
+        for a in 0..3 {
+            let d = step[a];
+            if d.abs() < 1e-12 {
+                continue;
+            }
+            let lo = (c[a] * MACROCELL) as f32;
+            let dist = if d > 0.0 { lo + MACROCELL as f32 - p[a] } else { p[a] - lo };
+            k = k.min((dist - 1e-3) / d.abs());
+        }
+        if k.is_finite() {
+            k.max(0.0) as u32
+        } else {
+            // A zero step: every sample is at p.
+            u32::MAX
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::volume::{Geometry, Volume, VoxelType};
+
+    #[test]
+    fn samples_inside_stop_before_the_exit_face() {
+        let g = Geometry::new([33, 33, 33]).unwrap();
+        let v = Volume::from_fn(g, VoxelType::U8, |i, _, _| i as f32);
+        let cells = v.macrocells();
+        let grid = SkipGrid::new(&cells, v.dims(), false, |r| r[1] > 20.0);
+        assert!(grid.visible_share() > 0.0 && grid.visible_share() < 1.0);
+        let p = Vec3::new(1.0, 3.0, 3.0);
+        let (b, c) = grid.block(p);
+        assert_eq!((b.visible, b.range, c), (false, [0.0, 8.0], [0, 0, 0]));
+        // Steps of 0.5 along x from 1: 13 more samples reach x = 7.5, still in block 0; the
+        // next would be on the face x = 8, which belongs to block 1.
+        assert_eq!(grid.samples_inside(p, Vec3::new(0.5, 0.0, 0.0), c), 13);
+        assert_eq!(grid.samples_inside(p, Vec3::new(-0.5, 0.0, 0.0), c), 1);
+        let (b, c) = grid.block(Vec3::new(8.0, 3.0, 3.0));
+        assert_eq!((b.range, c), ([8.0, 16.0], [1, 0, 0]));
+    }
+}
