@@ -10,7 +10,7 @@ use std::hint::black_box;
 
 use voxcast::camera::{Camera, Orbit};
 use voxcast::phantom::Phantom;
-use voxcast::render::{render, Mode, RenderSettings, Traversal};
+use voxcast::render::{render, Connectivity, Mode, RenderSettings, Traversal};
 use voxcast::sample::{Sampler, Trilinear, VoxelGrid};
 use voxcast::shade::BlinnPhong;
 use voxcast::{TransferFunction, VoxelData, VoxelType};
@@ -58,7 +58,11 @@ fn frames(c: &mut Criterion) {
         ("dvr_shaded", Mode::Dvr, Some(BlinnPhong::default()), &dvr_tf),
         ("mip", Mode::Mip, None, &mip_tf),
     ];
-    let traversals = [("uniform", Traversal::Uniform), ("dda", Traversal::Dda)];
+    let traversals = [
+        ("uniform", Traversal::Uniform),
+        ("dda", Traversal::Dda),
+        ("template", Traversal::Template(Connectivity::TwentySix)),
+    ];
     for (name, mode, shading, tf) in modes {
         for (traversal_name, traversal) in traversals {
             for skip in [true, false] {

@@ -5,7 +5,6 @@ use glam::DVec3;
 
 /// The voxel axis along which the voxel-space direction `d` runs fastest, and whether it runs
 /// towards increasing index along it. Ties go to the lowest axis.
-#[allow(dead_code)] // for the slice-by-slice strategies, still placeholders
 pub(crate) fn principal_axis(d: DVec3) -> (usize, bool) {
     let a = d.abs();
     let axis = if a.x >= a.y && a.x >= a.z {

@@ -92,6 +92,7 @@ pub(super) fn render_lattice(
             "ray templates need an orthographic camera (use --traversal uniform or dda)".into(),
         ));
     }
+    super::dda::check_traversal(settings)?;
     let geometry = volume.geometry();
     let range = volume.value_range();
     let step = settings.step * geometry.min_spacing();
@@ -382,20 +383,7 @@ impl Frame<'_> {
         Ok((pixels, stats))
     }
 
-    /// One ray: clip, sample in order, finish.
-    #[inline]
-    pub(super) fn trace<S: Sampler, I: Integrator>(
-        &self,
-        sampler: &S,
-        integrator: &I,
-        ray: Ray,
-        jitter: f64,
-        reverse: bool,
-    ) -> Traced {
-        self.trace_skipping(sampler, integrator, ray, jitter, reverse, None)
-    }
-
-    /// [`Frame::trace`], leaping over the blocks of `skip` that the integrator finds it can
+    /// One ray: clip, sample in order, finish, leaping over the blocks of `skip` that the integrator finds it can
     /// skip. The samples taken are a subset of the unskipped ones, at the same positions.
     #[inline]
     fn trace_skipping<S: Sampler, I: Integrator>(

@@ -1,0 +1,99 @@
+//! Shear-warp on real data against ray casting at the same sample distance: the tooth (CT,
+//! 103×94×161 u8) and headsq (CT, 64×64×93 i16, anisotropic spacing 3.2, 3.2, 1.5),
+//! unshaded and shaded, 128×128. The tolerances are the measured RMSE rounded up (see
+//! each case); the difference is that of the two resamplings (classified voxels
+//! interpolated in the slice, then the warp) against the ray caster's trilinear
+//! post-classification.
+
+mod common;
+
+use common::data_dir;
+
+use voxcast::camera::{Camera, Orbit};
+use voxcast::classify::{preset, ColorPoint, OpacityPoint, TransferFunction};
+use voxcast::render::shear_warp::Factorization;
+use voxcast::render::{render, RenderSettings, Strategy};
+use voxcast::shade::BlinnPhong;
+use voxcast::{Image, Volume};
+use voxcast_io::{open_volume, RawOptions};
+
+fn rmse(a: &Image, b: &Image) -> f64 {
+    let sum: f64 = a
+        .pixels()
+        .iter()
+        .zip(b.pixels())
+        .map(|(p, q)| (*p - *q).truncate().length_squared() as f64)
+        .sum();
+    (sum / (3 * a.pixels().len()) as f64).sqrt()
+}
+
+/// Transparent below 110 (the tooth's background lies between 64 and 100), denser towards
+/// the enamel.
+fn tooth_tf() -> TransferFunction {
+    TransferFunction::new(
+        vec![
+            ColorPoint { value: 110.0, rgb: [0.6, 0.35, 0.25] },
+            ColorPoint { value: 160.0, rgb: [0.95, 0.85, 0.7] },
+            ColorPoint { value: 255.0, rgb: [1.0, 1.0, 1.0] },
+        ],
+        vec![
+            OpacityPoint { value: 0.0, alpha: 0.0 },
+            OpacityPoint { value: 110.0, alpha: 0.0 },
+            OpacityPoint { value: 150.0, alpha: 0.15 },
+            OpacityPoint { value: 255.0, alpha: 0.6 },
+        ],
+    )
+    .unwrap()
+}
+
+/// Shear-warp and ray casting (step = the shear-warp's sample distance) of one view:
+/// RMSE over RGB.
+fn compare(
+    volume: &Volume,
+    tf: &TransferFunction,
+    shading: Option<BlinnPhong>,
+    view: (f64, f64),
+) -> f64 {
+    let orbit = Orbit { azimuth: view.0, elevation: view.1, ..Orbit::default() };
+    let camera = Camera::orbit(volume.geometry(), &orbit, 128, 128).unwrap();
+    let sw = RenderSettings { strategy: Strategy::ShearWarp, shading, ..RenderSettings::default() };
+    let f = Factorization::new(volume.geometry(), &camera).unwrap();
+    let step = f.sample_distance() / volume.geometry().min_spacing();
+    let rc = RenderSettings { strategy: Strategy::RayCast, step, ..sw.clone() };
+    let (a, _) = render(volume, &camera, tf, &sw).unwrap();
+    let (b, _) = render(volume, &camera, tf, &rc).unwrap();
+    rmse(&a, &b)
+}
+
+#[test]
+fn tooth_and_headsq_agree_with_ray_casting() {
+    let Some(data) = data_dir() else { return };
+    let tooth = data.join("tooth/tooth_103x94x161_uint8.raw");
+    let tooth = open_volume(tooth.to_str().unwrap(), &RawOptions::default()).unwrap();
+    let headsq = data.join("headsq/quarter.nhdr");
+    let headsq = open_volume(headsq.to_str().unwrap(), &RawOptions::default()).unwrap();
+    let headsq_tf = preset("grey", &headsq.value_range()).unwrap();
+    let mut report = Vec::new();
+    // (name, volume, tf, shading, view, RMSE tolerance). Measured RMSE (PSNR): tooth 0.0030
+    // (50.4 dB), shaded 0.0098 (40.1 dB) and 0.0123 (38.2 dB); headsq 0.0037 (48.7 dB),
+    // shaded 0.0041 (47.8 dB).
+    let shaded = Some(BlinnPhong::default());
+    let cases = [
+        ("tooth", &tooth, tooth_tf(), None, (30.0, 20.0), 0.004),
+        ("tooth", &tooth, tooth_tf(), shaded, (30.0, 20.0), 0.012),
+        ("tooth", &tooth, tooth_tf(), shaded, (-100.0, 60.0), 0.015),
+        ("headsq", &headsq, headsq_tf.clone(), None, (30.0, 20.0), 0.005),
+        ("headsq", &headsq, headsq_tf, shaded, (120.0, -10.0), 0.005),
+    ];
+    for (name, volume, tf, shading, view, tolerance) in cases {
+        let e = compare(volume, &tf, shading, view);
+        let line = format!(
+            "{name} shaded {} view {view:?}: rmse {e:.4} psnr {:.1} dB",
+            shading.is_some(),
+            20.0 * (1.0 / e).log10()
+        );
+        report.push(line);
+        assert!(e < tolerance, "{}", report.last().unwrap());
+    }
+    eprintln!("{}", report.join("\n"));
+}

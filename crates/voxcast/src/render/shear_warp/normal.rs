@@ -1,0 +1,124 @@
+//! Quantised gradient directions and the per-frame shading table (Lacroute and Levoy 1994,
+//! §4.2: "the normal vector is quantised and used as an index into a shading table").
+//!
+//! Shading is two-sided (`|N·L|`), so a normal and its opposite shade alike: a normal is
+//! folded onto the hemisphere `z ≥ 0` and stored in the hemi-octahedral map (Cigolle et al.,
+//! "A survey of efficient representations for independent unit vectors", JCGT 2014) on a
+//! 255 × 255 grid. The grid spacing is 2/254 in map coordinates, so a decoded direction is
+//! within about 0.5° of the true one (measured over a sweep in the tests: under 0.45°).
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::shade::BlinnPhong;
+
+/// The normal index of a voxel whose gradient vanished (shown unshaded, as the ray caster
+/// does) or whose normal was not computed.
+pub const NO_NORMAL: u16 = u16::MAX;
+
+/// Levels per axis of the hemi-octahedral grid.
+const LEVELS: u16 = 255;
+
+/// The index of the unit vector `n` (either sign), or [`NO_NORMAL`] when `n` is not finite.
+pub fn encode(n: Vec3) -> u16 {
+    if !n.is_finite() {
+        return NO_NORMAL;
+    }
+    let n = if n.z < 0.0 { -n } else { n };
+    let l1 = n.x.abs() + n.y.abs() + n.z;
+    if l1 <= 0.0 {
+        return NO_NORMAL;
+    }
+    let (px, py) = (n.x / l1, n.y / l1);
+    // Rotate the diamond |x| + |y| ≤ 1 onto the square [−1, 1]².
+    let (s, t) = (px + py, px - py);
+    let q = |x: f32| (((x.clamp(-1.0, 1.0) + 1.0) * 0.5 * (LEVELS - 1) as f32).round()) as u16;
+    q(s) * LEVELS + q(t)
+}
+
+/// The unit vector of index `index` (on the hemisphere `z ≥ 0`); `None` for indices that
+/// encode no direction.
+pub fn decode(index: u16) -> Option<Vec3> {
+    if index >= LEVELS * LEVELS {
+        return None;
+    }
+    let q = |i: u16| i as f32 / (LEVELS - 1) as f32 * 2.0 - 1.0;
+    let (s, t) = (q(index / LEVELS), q(index % LEVELS));
+    let (px, py) = (0.5 * (s + t), 0.5 * (s - t));
+    let z = 1.0 - px.abs() - py.abs();
+    Some(Vec3::new(px, py, z).normalize())
+}
+
+/// Per-frame shading factors by normal index: a voxel of straight colour `rgb` is shaded to
+/// `rgb·a + s` with `[a, s]` the entry, `a = k_a + k_d·|N·L|` and `s = k_s·|N·L|^n` (the
+/// formula of [`BlinnPhong::shade`]). [`NO_NORMAL`] and unused indices give `[1, 0]`.
+#[derive(Debug, Clone)]
+pub struct ShadeTable {
+    entries: Vec<[f32; 2]>,
+}
+
+impl ShadeTable {
+    /// The table for `shading` with the light along `light` (unit, world).
+    pub fn new(shading: &BlinnPhong, light: Vec3) -> ShadeTable {
+        let entries = (0..=u16::MAX)
+            .into_par_iter()
+            .map(|index| match decode(index) {
+                None => [1.0, 0.0],
+                Some(n) => {
+                    let x = n.dot(light).abs();
+                    let s = if shading.specular > 0.0 {
+                        shading.specular * x.powf(shading.shininess)
+                    } else {
+                        0.0
+                    };
+                    [shading.ambient + shading.diffuse * x, s]
+                }
+            })
+            .collect();
+        ShadeTable { entries }
+    }
+
+    /// `[a, s]` for a normal index.
+    #[inline(always)]
+    pub fn get(&self, index: u16) -> [f32; 2] {
+        self.entries[index as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_is_within_half_a_degree() {
+        let mut worst = 0.0f32;
+        for i in 0..200 {
+            for j in 0..100 {
+                let (theta, phi) = (i as f32 * 0.0314159, j as f32 * 0.0314159 - 1.5);
+                let n = Vec3::new(theta.cos() * phi.cos(), theta.sin() * phi.cos(), phi.sin());
+                let back = decode(encode(n)).unwrap();
+                let cos = back.dot(n).abs().min(1.0);
+                worst = worst.max(cos.acos().to_degrees());
+            }
+        }
+        assert!(worst < 0.45, "worst error {worst}°");
+        assert_eq!(encode(Vec3::new(f32::NAN, 0.0, 1.0)), NO_NORMAL);
+        assert!(decode(NO_NORMAL).is_none());
+    }
+
+    #[test]
+    fn table_matches_blinn_phong() {
+        let s = BlinnPhong::default();
+        let light = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let table = ShadeTable::new(&s, light);
+        let rgb = Vec3::new(0.9, 0.4, 0.1);
+        for index in [0u16, 1000, 32000, 64000] {
+            let n = decode(index).unwrap();
+            let [a, sp] = table.get(index);
+            assert!(
+                (rgb * a + Vec3::splat(sp) - s.shade(rgb, n, light)).abs().max_element() < 1e-6
+            );
+        }
+        assert_eq!(table.get(NO_NORMAL), [1.0, 0.0]);
+    }
+}
