@@ -5,6 +5,12 @@ use clap::Args;
 use serde_json::json;
 use std::time::Instant;
 
+use voxcast::camera::Camera;
+use voxcast::render::fourier::{FourierOptions, FourierVolume};
+use voxcast::render::shear_warp::{ClassifiedVolume, Factorization};
+use voxcast::render::{RenderError, RenderSettings, RenderStats, Strategy};
+use voxcast::{Image, TransferFunction, Volume};
+
 use super::with_threads;
 use crate::commands::render::load_scene;
 use crate::scene::SceneArgs;
@@ -41,16 +47,17 @@ impl BenchCommand {
         let camera = scene.camera(&volume)?;
         let threads = self.threads;
         let frames = self.frames;
-        let (times, stats, pool_threads) = with_threads(threads, || {
-            let (_, stats) = voxcast::render(&volume, &camera, &tf, &settings)?;
+        let (times, setup_ms, stats, pool_threads) = with_threads(threads, || {
+            let (prepared, setup_ms) = Prepared::new(&volume, &camera, &tf, &settings)?;
+            let (_, stats) = prepared.frame(&volume, &camera, &tf, &settings)?;
             let mut times = Vec::with_capacity(frames);
             for _ in 0..frames {
                 let start = Instant::now();
-                let frame = voxcast::render(&volume, &camera, &tf, &settings)?;
+                let frame = prepared.frame(&volume, &camera, &tf, &settings)?;
                 times.push(start.elapsed().as_secs_f64() * 1e3);
                 std::hint::black_box(frame);
             }
-            Ok::<_, voxcast::render::RenderError>((times, stats, rayon::current_num_threads()))
+            Ok::<_, RenderError>((times, setup_ms, stats, rayon::current_num_threads()))
         })??;
         let mut sorted = times.clone();
         sorted.sort_by(f64::total_cmp);
@@ -77,6 +84,7 @@ impl BenchCommand {
                 "terminated_share": terminated,
                 "samples_skipped": stats.skipped,
                 "skipped_share": skipped,
+                "setup_ms": setup_ms,
                 "strategy": settings.strategy.name(),
                 "traversal": settings.traversal.to_string(),
                 "empty_space_skipping": settings.empty_space_skipping,
@@ -96,7 +104,74 @@ impl BenchCommand {
                 100.0 * terminated,
                 100.0 * skipped
             );
+            if let Some(ms) = setup_ms {
+                outln!(
+                    "{}: {ms:.2} ms once per volume and transfer function, not in the frames",
+                    Prepared::setup_name(settings.strategy)
+                );
+            }
         }
         Ok(())
+    }
+}
+
+/// What a strategy builds once and keeps across frames: shear-warp's classified, run-length
+/// encoded volume (rebuilt when the transfer function changes) and Fourier's 3D spectrum
+/// (once per volume). The frames are timed without it, as an interactive session would run
+/// them; its time is reported apart.
+enum Prepared<'a> {
+    Each,
+    ShearWarp(Box<ClassifiedVolume<'a>>),
+    Fourier(Box<FourierVolume>),
+}
+
+impl<'a> Prepared<'a> {
+    /// Builds what the strategy keeps, timed (None when it keeps nothing).
+    fn new(
+        volume: &'a Volume,
+        camera: &Camera,
+        tf: &TransferFunction,
+        settings: &RenderSettings,
+    ) -> Result<(Prepared<'a>, Option<f64>), RenderError> {
+        let start = Instant::now();
+        let prepared = match settings.strategy {
+            Strategy::ShearWarp => {
+                let classified = ClassifiedVolume::classify(volume, tf, settings)?;
+                // The encoding along this view's principal axis is built on first use.
+                let axis = Factorization::new(volume.geometry(), camera)?.principal_axis();
+                classified.encoding(axis);
+                Prepared::ShearWarp(Box::new(classified))
+            }
+            Strategy::Fourier => {
+                let options = FourierOptions::default();
+                Prepared::Fourier(Box::new(FourierVolume::build(volume, &options, None)?))
+            }
+            _ => return Ok((Prepared::Each, None)),
+        };
+        Ok((prepared, Some(start.elapsed().as_secs_f64() * 1e3)))
+    }
+
+    /// What the one-off work is called in the report.
+    fn setup_name(strategy: Strategy) -> &'static str {
+        match strategy {
+            Strategy::ShearWarp => "classification and run-length encoding",
+            Strategy::Fourier => "3D FFT of the padded volume",
+            _ => "setup",
+        }
+    }
+
+    /// One frame.
+    fn frame(
+        &self,
+        volume: &Volume,
+        camera: &Camera,
+        tf: &TransferFunction,
+        settings: &RenderSettings,
+    ) -> Result<(Image, RenderStats), RenderError> {
+        match self {
+            Prepared::Each => voxcast::render(volume, camera, tf, settings),
+            Prepared::ShearWarp(classified) => classified.render(camera, settings),
+            Prepared::Fourier(fourier) => fourier.project(camera, tf, settings),
+        }
     }
 }

@@ -37,7 +37,7 @@
 //! `strategy_shear_warp.rs` and `strategy_shear_warp_data.rs` state each tolerance):
 //! Marschner–Lobb 64³ 0.012–0.016 (PSNR 36–39 dB), most of it the two resamplings of a
 //! signal near the grid's Nyquist limit; a smooth 48³ sphere 0.0006 (trilinear) and 0.0015
-//! (nearest); the tooth and headsq CTs 0.003–0.015. The intermediate image equals a plain
+//! (nearest); the tooth and headsq CTs 0.004–0.015. The intermediate image equals a plain
 //! reference (classify every voxel, resample each slice, composite) within 2.4e-7.
 //!
 //! MIP uses the same loop with the maximum instead of "over": the runs are on the value (a

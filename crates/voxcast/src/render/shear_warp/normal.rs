@@ -5,7 +5,8 @@
 //! folded onto the hemisphere `z ≥ 0` and stored in the hemi-octahedral map (Cigolle et al.,
 //! "A survey of efficient representations for independent unit vectors", JCGT 2014) on a
 //! 255 × 255 grid. The grid spacing is 2/254 in map coordinates, so a decoded direction is
-//! within about 0.5° of the true one (measured over a sweep in the tests: under 0.45°).
+//! within about 0.5° of the true one (measured over a sweep in the tests: 0.53° at worst,
+//! where the map is most compressed).
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -90,18 +91,20 @@ mod tests {
     use super::*;
 
     #[test]
-    fn round_trip_is_within_half_a_degree() {
+    fn round_trip_is_within_0_6_degree() {
         let mut worst = 0.0f32;
         for i in 0..200 {
             for j in 0..100 {
                 let (theta, phi) = (i as f32 * 0.0314159, j as f32 * 0.0314159 - 1.5);
                 let n = Vec3::new(theta.cos() * phi.cos(), theta.sin() * phi.cos(), phi.sin());
                 let back = decode(encode(n)).unwrap();
-                let cos = back.dot(n).abs().min(1.0);
-                worst = worst.max(cos.acos().to_degrees());
+                // The angle from sine and cosine, exact near zero (acos is not, in f32).
+                let n = if n.z < 0.0 { -n } else { n };
+                let angle = back.cross(n).length().atan2(back.dot(n));
+                worst = worst.max(angle.to_degrees());
             }
         }
-        assert!(worst < 0.45, "worst error {worst}°");
+        assert!(worst < 0.6, "worst error {worst}°");
         assert_eq!(encode(Vec3::new(f32::NAN, 0.0, 1.0)), NO_NORMAL);
         assert!(decode(NO_NORMAL).is_none());
     }
