@@ -8,9 +8,17 @@ pub const LABEL_HEIGHT: usize = 22;
 /// Text size in pixels.
 const TEXT_PX: f32 = 15.0;
 
-/// Draws `text` in white into a strip of [`LABEL_HEIGHT`] pixels starting at (x0, y0) of an
-/// opaque RGBA buffer `width` pixels wide. Glyphs are anti-aliased by coverage.
+/// Draws `text` in white into strips of [`LABEL_HEIGHT`] pixels starting at (x0, y0) of an
+/// opaque RGBA buffer `width` pixels wide, one strip per line (`\n` starts the next).
+/// Glyphs are anti-aliased by coverage.
 pub fn draw_label(pixels: &mut [Vec4], width: usize, x0: usize, y0: usize, text: &str) {
+    for (n, line) in text.lines().enumerate() {
+        draw_line(pixels, width, x0, y0 + n * LABEL_HEIGHT, line);
+    }
+}
+
+/// One line of [`draw_label`].
+fn draw_line(pixels: &mut [Vec4], width: usize, x0: usize, y0: usize, text: &str) {
     let font = FontRef::try_from_slice(dejavu::sans::regular()).expect("the bundled font parses");
     let scaled = font.as_scaled(PxScale::from(TEXT_PX));
     let height = pixels.len() / width;

@@ -161,6 +161,27 @@ fn bench_json_has_the_keys() {
         assert!(v[key].as_f64().is_some(), "{key} missing: {v}");
     }
     assert!(v["samples"].as_f64().unwrap() > 0.0);
+    assert!(v["setup_ms"].is_null(), "ray casting keeps nothing between frames: {v}");
+    // Shear-warp's classification and Fourier's 3D FFT are timed apart from the frames.
+    for (strategy, mode) in [("shear-warp", "dvr"), ("fourier", "average")] {
+        let out = voxcast(&[
+            "bench",
+            "phantom:sphere:24",
+            "--size",
+            "32x32",
+            "--frames",
+            "2",
+            "--strategy",
+            strategy,
+            "--mode",
+            mode,
+            "--json",
+        ]);
+        ok(&out);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(v["setup_ms"].as_f64().is_some_and(|ms| ms >= 0.0), "{strategy}: {v}");
+        assert_eq!(v["strategy"], strategy);
+    }
 }
 
 #[test]
@@ -286,6 +307,21 @@ fn every_mode_renders_and_compare_makes_a_sheet() {
     ]));
     let (info, _) = decode_png(&sheet);
     assert_eq!((info.width, info.height), (120, 2 * (40 + 22)));
+    // Every strategy on one sheet: six panels, each with a two-line label.
+    let strategies = dir.join("strategies.png");
+    let out = voxcast(&[
+        "compare",
+        "--strategies",
+        "phantom:marschner-lobb:24:u8",
+        "--size",
+        "40x40",
+        "-o",
+        strategies.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let (info, pixels) = decode_png(&strategies);
+    assert_eq!((info.width, info.height), (120, 2 * (40 + 44)));
+    assert!(pixels.iter().any(|p| *p > 0));
 }
 
 #[test]

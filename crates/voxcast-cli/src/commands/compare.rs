@@ -127,9 +127,9 @@ impl CompareCommand {
                     let label = if strategy == Strategy::RayCast {
                         format!("{name}  {ms:.0} ms")
                     } else if psnr.is_finite() {
-                        format!("{name}  {ms:.0} ms  rms {rms:.1}  {psnr:.1} dB")
+                        format!("{name}  {ms:.0} ms\nrms {rms:.1} levels  {psnr:.1} dB")
                     } else {
-                        format!("{name}  {ms:.0} ms  identical")
+                        format!("{name}  {ms:.0} ms\nidentical")
                     };
                     (image, label)
                 }
@@ -137,11 +137,12 @@ impl CompareCommand {
                     let (w, h) = (reference.width(), reference.height());
                     let grey = vec![glam::Vec4::new(0.2, 0.2, 0.2, 1.0); w * h];
                     eprintln!("note: {name}: {e:#}");
-                    (Image::from_associated(w, h, grey), format!("{name}: not for this scene"))
+                    (Image::from_associated(w, h, grey), format!("{name}\nnot for this scene"))
                 }
             };
             let label = if panel_mode != mode {
-                format!("{label} ({})", mode_name(panel_mode))
+                let (first, rest) = label.split_once('\n').unwrap_or((&label, ""));
+                format!("{first} ({})\n{rest}", mode_name(panel_mode))
             } else {
                 label
             };
@@ -224,7 +225,9 @@ fn view_direction(s: &SceneArgs) -> [f64; 3] {
 fn assemble(panels: &[(Image, String)]) -> Image {
     let (w, h) = (panels[0].0.width(), panels[0].0.height());
     let rows = panels.len().div_ceil(COLUMNS);
-    let cell_h = h + LABEL_HEIGHT;
+    let lines = panels.iter().map(|(_, label)| label.lines().count()).max().unwrap_or(1);
+    let label_h = LABEL_HEIGHT * lines.max(1);
+    let cell_h = h + label_h;
     let (sheet_w, sheet_h) = (w * COLUMNS, cell_h * rows);
     let mut pixels = vec![glam::Vec4::new(0.0, 0.0, 0.0, 1.0); sheet_w * sheet_h];
     for (n, (image, label)) in panels.iter().enumerate() {
@@ -232,7 +235,7 @@ fn assemble(panels: &[(Image, String)]) -> Image {
         for y in 0..h {
             for x in 0..w {
                 let p = image.pixel(x, y);
-                pixels[(y0 + LABEL_HEIGHT + y) * sheet_w + x0 + x] = p.truncate().extend(1.0);
+                pixels[(y0 + label_h + y) * sheet_w + x0 + x] = p.truncate().extend(1.0);
             }
         }
         draw_label(&mut pixels, sheet_w, x0 + 6, y0, label);
