@@ -46,13 +46,43 @@ impl BlinnPhong {
     #[inline(always)]
     pub fn shade(&self, rgb: Vec3, normal: Vec3, light: Vec3) -> Vec3 {
         let n_dot_l = normal.dot(light).abs();
-        let specular = if self.specular > 0.0 { n_dot_l.powf(self.shininess) } else { 0.0 };
+        let specular = if self.specular > 0.0 { power(n_dot_l, self.shininess) } else { 0.0 };
         rgb * (self.ambient + self.diffuse * n_dot_l) + Vec3::splat(self.specular * specular)
+    }
+}
+
+/// `x^n` for x in [0, 1]: by repeated squaring where n is a whole number up to 64 (the
+/// usual shininess; a few multiplications instead of `powf`'s exp and log), else `powf`.
+#[inline(always)]
+fn power(x: f32, n: f32) -> f32 {
+    let whole = n as i32;
+    if whole as f32 == n && (0..=64).contains(&whole) {
+        let (mut base, mut e, mut acc) = (x, whole, 1.0f32);
+        while e > 0 {
+            if e & 1 == 1 {
+                acc *= base;
+            }
+            base *= base;
+            e >>= 1;
+        }
+        acc
+    } else {
+        x.powf(n)
     }
 }
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn whole_powers_match_powf() {
+        for n in [0.0f32, 1.0, 2.0, 5.0, 10.0, 64.0, 2.5, 100.0] {
+            for x in [0.0f32, 0.01, 0.3, 0.5, 0.9, 0.999, 1.0] {
+                let (a, b) = (super::power(x, n), x.powf(n));
+                assert!((a - b).abs() <= 1e-5 * b + 1e-30, "{x}^{n}: {a} vs {b}");
+            }
+        }
+    }
+
     use super::*;
 
     #[test]

@@ -28,6 +28,8 @@ pub struct TransferLut {
     lo: f32,
     scale: f32,
     last: usize,
+    /// `last` as f32, the top of the index range.
+    top: f32,
     entries: Vec<Vec4>,
     /// `visible_before[e]`: how many of the entries before `e` have opacity above zero.
     visible_before: Vec<u32>,
@@ -73,6 +75,7 @@ impl TransferLut {
             lo: lo as f32,
             scale: (1.0 / step) as f32,
             last: entries - 1,
+            top: (entries - 1) as f32,
             entries: table,
             visible_before,
             chunk_max,
@@ -116,9 +119,11 @@ impl TransferLut {
     #[inline(always)]
     pub fn lookup(&self, value: f32) -> Vec4 {
         // NaN maps to the first entry (`max` drops NaN).
-        let x = ((value - self.lo) * self.scale).max(0.0).min(self.last as f32);
-        let i = (x as usize).min(self.last);
-        let f = (x - i as f32).min(1.0);
+        let x = ((value - self.lo) * self.scale).max(0.0).min(self.top);
+        // x is in [0, last]: i32 truncates as usize would, in one instruction each way, and
+        // the fraction x − ⌊x⌋ is exact and below 1.
+        let i = x as i32 as usize;
+        let f = x - i as f32;
         let a = self.entries[i];
         let b = self.entries[(i + 1).min(self.last)];
         a + (b - a) * f

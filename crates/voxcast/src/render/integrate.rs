@@ -156,8 +156,9 @@ impl Classify for Classify2d<'_> {
         _: Vec3,
         grad: &WorldGradient,
     ) -> Classified {
-        let g = grad.at(sampler, p);
-        Classified { rgba: self.0.lookup(sampler.value(p), g.length()), gradient: Some(g) }
+        let (value, axis_gradient) = sampler.value_and_axis_gradient(p);
+        let g = grad.0 * axis_gradient;
+        Classified { rgba: self.0.lookup(value, g.length()), gradient: Some(g) }
     }
 }
 

@@ -437,6 +437,20 @@ impl Frame<'_> {
             let end = s + run;
             // Adaptive step: one sample for up to `stride` steps inside the block.
             let stride = block.stride;
+            if stride == 1 {
+                // Every sample: the common case, kept tight.
+                traced.samples += u64::from(end - s);
+                while s < end {
+                    if integrator.sample(&mut state, sampler, at(s)).is_break() {
+                        traced.terminated = true;
+                        // The samples not taken after the break.
+                        traced.samples -= u64::from(end - s - 1);
+                        break 'ray;
+                    }
+                    s += 1;
+                }
+                continue;
+            }
             while s < end {
                 let w = stride.min(end - s);
                 traced.samples += 1;

@@ -94,10 +94,12 @@ impl<'a> SkipGrid<'a> {
     /// The block of the cell that holds `p`, as (block coordinates, index).
     #[inline(always)]
     fn block_of(&self, p: Vec3) -> ([usize; 3], usize) {
-        let c = [0, 1, 2].map(|a| {
+        // Unrolled, with i32 conversions (cheap; x ≥ 0, so they truncate as usize would).
+        let axis = |a: usize| {
             let x = p[a].max(0.0).min(self.hi[a]);
-            ((x as usize).min(self.cell_hi[a]) / MACROCELL).min(self.dims[a] - 1)
-        });
+            ((x as i32 as usize).min(self.cell_hi[a]) / MACROCELL).min(self.dims[a] - 1)
+        };
+        let c = [axis(0), axis(1), axis(2)];
         (c, self.cells.index(c[0], c[1], c[2]))
     }
 
