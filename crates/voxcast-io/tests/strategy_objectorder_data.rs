@@ -7,24 +7,14 @@
 
 mod common;
 
-use common::data_dir;
+use common::{data_dir, rmse};
 
 use voxcast::camera::{Camera, Orbit, Projection};
 use voxcast::classify::{preset, TransferFunction};
 use voxcast::render::{render, RenderSettings, Strategy};
 use voxcast::shade::BlinnPhong;
-use voxcast::{Image, Volume};
+use voxcast::Volume;
 use voxcast_io::{open_volume, RawOptions};
-
-fn rmse(a: &Image, b: &Image) -> f64 {
-    let sum: f64 = a
-        .pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).truncate().length_squared() as f64)
-        .sum();
-    (sum / (3 * a.pixels().len()) as f64).sqrt()
-}
 
 /// (dataset, strategy, [orthographic, perspective] RMSE tolerance); measured values beside.
 const TOLERANCES: [(&str, Strategy, [f64; 2]); 6] = [

@@ -7,25 +7,15 @@
 
 mod common;
 
-use common::data_dir;
+use common::{data_dir, rmse};
 
 use voxcast::camera::{Camera, Orbit};
 use voxcast::classify::{preset, ColorPoint, OpacityPoint, TransferFunction};
 use voxcast::render::shear_warp::Factorization;
 use voxcast::render::{render, RenderSettings, Strategy};
 use voxcast::shade::BlinnPhong;
-use voxcast::{Image, Volume};
+use voxcast::Volume;
 use voxcast_io::{open_volume, RawOptions};
-
-fn rmse(a: &Image, b: &Image) -> f64 {
-    let sum: f64 = a
-        .pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).truncate().length_squared() as f64)
-        .sum();
-    (sum / (3 * a.pixels().len()) as f64).sqrt()
-}
 
 /// Transparent below 110 (the tooth's background lies between 64 and 100), denser towards
 /// the enamel.

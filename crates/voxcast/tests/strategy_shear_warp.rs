@@ -4,6 +4,9 @@
 //! final image agrees with ray casting within the error of the two resamplings, any thread
 //! count gives the same bits, and what is not supported is refused.
 
+mod common;
+
+use common::{psnr, rmse};
 use glam::{DVec3, Vec3, Vec4};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -60,17 +63,6 @@ fn dense_tf() -> TransferFunction {
     .unwrap()
 }
 
-/// RMSE over the RGB channels of two straight-alpha images (opaque backgrounds).
-fn rmse(a: &Image, b: &Image) -> f64 {
-    let sum: f64 = a
-        .pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).truncate().length_squared() as f64)
-        .sum();
-    (sum / (3 * a.pixels().len()) as f64).sqrt()
-}
-
 /// The RMSE over the pixels whose 3 × 3 neighbourhood lies inside the footprint of
 /// `reference` (opacity 1), the volume's outline left out.
 fn rmse_inside(image: &Image, reference: &Image) -> f64 {
@@ -89,10 +81,6 @@ fn rmse_inside(image: &Image, reference: &Image) -> f64 {
     }
     assert!(count > w * h / 4, "the footprint covers a quarter of the image");
     (sum / (3 * count) as f64).sqrt()
-}
-
-fn psnr(rmse: f64) -> f64 {
-    20.0 * (1.0 / rmse).log10()
 }
 
 fn max_difference(a: &[Vec4], b: &[Vec4]) -> f32 {

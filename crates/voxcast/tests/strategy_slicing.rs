@@ -9,6 +9,9 @@
 //! - homogeneous slabs: the discrete closed form within 1e-5 and Beer–Lambert's
 //!   `C·(1 − e^(−κL))` within the one plane that the Riemann sum adds.
 
+mod common;
+
+use common::{max_difference, psnr, rmse};
 use glam::{DVec3, Vec4};
 use voxcast::camera::{AxisView, Camera, Orbit, Projection};
 use voxcast::classify::{ColorPoint, OpacityPoint, TransferFunction, TransferFunction2d, Widget};
@@ -31,29 +34,6 @@ fn settings(strategy: Strategy, step: f64) -> RenderSettings {
         empty_space_skipping: false,
         ..RenderSettings::default()
     }
-}
-
-/// Root-mean-square difference over the RGB channels.
-fn rmse(a: &Image, b: &Image) -> f64 {
-    let sum: f64 = a
-        .pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).truncate().length_squared() as f64)
-        .sum();
-    (sum / (3 * a.pixels().len()) as f64).sqrt()
-}
-
-fn psnr(rmse: f64) -> f64 {
-    20.0 * (1.0 / rmse).log10()
-}
-
-fn max_difference(a: &Image, b: &Image) -> f32 {
-    a.pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).abs().max_element())
-        .fold(0.0, f32::max)
 }
 
 fn marschner_lobb() -> (Volume, TransferFunction) {

@@ -7,6 +7,9 @@
 //!   footprints sums to 1 within 0.25 %), equal to ray casting along an axis within the same;
 //! - Marschner–Lobb 64³ with `examples/tf/marschner-lobb.json`, 64×64: see [`MARSCHNER_LOBB`].
 
+mod common;
+
+use common::{max_difference, psnr, rmse};
 use glam::{DVec3, Vec4};
 use voxcast::camera::{AxisView, Camera, Orbit, Projection};
 use voxcast::classify::{ColorPoint, GradientOpacity, OpacityPoint, TransferFunction};
@@ -22,28 +25,6 @@ use voxcast::{Background, Geometry, Image, Volume, VoxelData, VoxelType};
 
 fn settings(strategy: Strategy) -> RenderSettings {
     RenderSettings { strategy, step: 0.5, early_ray_termination: 1.0, ..RenderSettings::default() }
-}
-
-fn rmse(a: &Image, b: &Image) -> f64 {
-    let sum: f64 = a
-        .pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).truncate().length_squared() as f64)
-        .sum();
-    (sum / (3 * a.pixels().len()) as f64).sqrt()
-}
-
-fn psnr(rmse: f64) -> f64 {
-    20.0 * (1.0 / rmse).log10()
-}
-
-fn max_difference(a: &Image, b: &Image) -> f32 {
-    a.pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).abs().max_element())
-        .fold(0.0, f32::max)
 }
 
 fn marschner_lobb(n: usize) -> (Volume, TransferFunction) {

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 use voxcast::volume::{Volume, VoxelData};
+use voxcast::Image;
 
 /// The shared data folder: `VOXCAST_DATA`, else `<workspace>/../shared/data`. `None` (with a
 /// notice) when it is absent, except under `CI=true`, where that fails the test.
@@ -232,4 +233,15 @@ pub fn assert_close33(a: [[f64; 3]; 3], b: &serde_json::Value, tol: f64, what: &
             assert!((a[r][c] - b[r][c]).abs() <= tol, "{what}: {a:?} vs {b:?}");
         }
     }
+}
+
+/// Root-mean-square difference over the RGB channels (associated colour) of two images.
+pub fn rmse(a: &Image, b: &Image) -> f64 {
+    let sum: f64 = a
+        .pixels()
+        .iter()
+        .zip(b.pixels())
+        .map(|(p, q)| (*p - *q).truncate().length_squared() as f64)
+        .sum();
+    (sum / (3 * a.pixels().len()) as f64).sqrt()
 }

@@ -75,6 +75,19 @@ impl Mode {
     pub fn uses_raw_opacity(self) -> bool {
         !matches!(self, Mode::Dvr)
     }
+
+    /// The name on the command line (one of [`MODE_NAMES`]).
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Dvr => "dvr",
+            Mode::Mip => "mip",
+            Mode::Minip => "minip",
+            Mode::Average => "average",
+            Mode::Lmip => "lmip",
+            Mode::Iso => "iso",
+            Mode::Slice => "slice",
+        }
+    }
 }
 
 impl FromStr for Mode {

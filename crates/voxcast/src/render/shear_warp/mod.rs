@@ -94,26 +94,13 @@ pub struct ClassifiedVolume<'a> {
     encodings: [OnceLock<RunLengthVolume>; 3],
 }
 
-/// The name of a mode on the command line.
-fn mode_name(mode: Mode) -> &'static str {
-    match mode {
-        Mode::Dvr => "dvr",
-        Mode::Mip => "mip",
-        Mode::Minip => "minip",
-        Mode::Average => "average",
-        Mode::Lmip => "lmip",
-        Mode::Iso => "iso",
-        Mode::Slice => "slice",
-    }
-}
-
 /// The refusal for the settings shear-warp cannot honour (camera aside).
 fn check_settings(settings: &RenderSettings) -> Result<(), RenderError> {
     let refuse = |why: &str| Err(RenderError::Unsupported(why.into()));
     if !matches!(settings.mode, Mode::Dvr | Mode::Mip) {
         return Err(RenderError::Unsupported(format!(
             "shear-warp renders --mode dvr and mip, not {}; use --strategy raycast",
-            mode_name(settings.mode)
+            settings.mode.name()
         )));
     }
     // The projections take the TF's 1D lookup of the projected value whatever the
@@ -272,8 +259,8 @@ impl<'a> ClassifiedVolume<'a> {
         if settings.mode != self.mode {
             return Err(RenderError::Unsupported(format!(
                 "this volume was classified for {}; classify it again for {}",
-                mode_name(self.mode),
-                mode_name(settings.mode)
+                self.mode.name(),
+                settings.mode.name()
             )));
         }
         if self.mode == Mode::Dvr && settings.shading.is_some() && !self.normals {

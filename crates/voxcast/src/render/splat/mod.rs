@@ -102,7 +102,7 @@ fn refuse(settings: &RenderSettings) -> Result<(), RenderError> {
     if settings.mode != Mode::Dvr {
         return unsupported(format!(
             "mode {} is not supported (dvr only); use --strategy raycast, slice2d or slice3d",
-            mode_name(settings.mode)
+            settings.mode.name()
         ));
     }
     match settings.classification {
@@ -133,18 +133,6 @@ fn refuse(settings: &RenderSettings) -> Result<(), RenderError> {
         ));
     }
     Ok(())
-}
-
-fn mode_name(mode: Mode) -> &'static str {
-    match mode {
-        Mode::Dvr => "dvr",
-        Mode::Mip => "mip",
-        Mode::Minip => "minip",
-        Mode::Average => "average",
-        Mode::Lmip => "lmip",
-        Mode::Iso => "iso",
-        Mode::Slice => "slice",
-    }
 }
 
 /// Perspective-only inputs.

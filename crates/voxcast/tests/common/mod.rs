@@ -1,0 +1,30 @@
+//! Shared by the strategy tests: how far two images are apart.
+
+#![allow(dead_code)]
+
+use voxcast::Image;
+
+/// Root-mean-square difference over the RGB channels (associated colour).
+pub fn rmse(a: &Image, b: &Image) -> f64 {
+    let sum: f64 = a
+        .pixels()
+        .iter()
+        .zip(b.pixels())
+        .map(|(p, q)| (*p - *q).truncate().length_squared() as f64)
+        .sum();
+    (sum / (3 * a.pixels().len()) as f64).sqrt()
+}
+
+/// Peak signal-to-noise ratio in dB of an RMSE on a [0, 1] scale.
+pub fn psnr(rmse: f64) -> f64 {
+    20.0 * (1.0 / rmse).log10()
+}
+
+/// Largest difference in any channel of any pixel.
+pub fn max_difference(a: &Image, b: &Image) -> f32 {
+    a.pixels()
+        .iter()
+        .zip(b.pixels())
+        .map(|(p, q)| (*p - *q).abs().max_element())
+        .fold(0.0, f32::max)
+}
