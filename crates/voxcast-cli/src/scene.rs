@@ -103,6 +103,10 @@ pub struct SceneArgs {
     #[arg(long, num_args = 0..=1, default_missing_value = "true", value_parser = parse_on_off)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub adaptive_step: Option<bool>,
+    /// Ray casting: eight rays at a time in SIMD lanes where the CPU has AVX2 (post-classified front-to-back DVR, uniform, trilinear, u8/u16; same pixels), on or off [default: on]
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", value_parser = parse_on_off)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ray_packets: Option<bool>,
 
     /// LMIP: the threshold a local maximum must rise above (data units) [default: 0]
     #[arg(long, allow_hyphen_values = true)]
@@ -389,14 +393,16 @@ impl SceneArgs {
             traversal: self.traversal.unwrap_or(d.traversal),
             empty_space_skipping: self.empty_space_skipping.unwrap_or(d.empty_space_skipping),
             adaptive_step: self.adaptive_step.unwrap_or(d.adaptive_step),
+            ray_packets: self.ray_packets.unwrap_or(d.ray_packets),
         };
         if settings.strategy != Strategy::RayCast
             && (self.traversal.is_some()
                 || self.empty_space_skipping.is_some()
-                || self.adaptive_step.is_some())
+                || self.adaptive_step.is_some()
+                || self.ray_packets.is_some())
         {
             bail!(
-                "--traversal, --empty-space-skipping and --adaptive-step apply to --strategy raycast, not {}",
+                "--traversal, --empty-space-skipping, --adaptive-step and --ray-packets apply to --strategy raycast, not {}",
                 settings.strategy
             );
         }
@@ -533,6 +539,7 @@ impl SceneArgs {
             out.traversal = Some(s.traversal);
             out.empty_space_skipping = Some(s.empty_space_skipping);
             out.adaptive_step = Some(s.adaptive_step);
+            out.ray_packets = Some(s.ray_packets);
         }
         out.shading = Some(s.shading.is_some());
         if let Some(sh) = s.shading {

@@ -92,6 +92,12 @@ impl FrontToBack {
         let threshold = if threshold >= 1.0 { f32::INFINITY } else { threshold };
         FrontToBack { color: Vec3::ZERO, alpha: 0.0, threshold }
     }
+
+    /// The compositor after some samples: the accumulated (associated) colour and opacity,
+    /// never stopping (ray packets keep these in SIMD lanes and finish here).
+    pub(crate) fn from_parts(color: Vec3, alpha: f32) -> Self {
+        FrontToBack { color, alpha, threshold: f32::INFINITY }
+    }
 }
 
 impl Compositor for FrontToBack {
@@ -155,6 +161,16 @@ pub trait Reducer {
         let _ = range;
         false
     }
+    /// True when the result does not depend on the order of the samples, so that a ray may
+    /// visit its blocks in any order ([`Reducer::priority`]'s).
+    const ORDER_FREE: bool = false;
+    /// For order-free reducers: blocks of a smaller key may change the result more and are
+    /// visited first (MIP: the highest maximum first), so that the others can be skipped.
+    #[inline(always)]
+    fn priority(range: [f32; 2]) -> f32 {
+        let _ = range;
+        0.0
+    }
 }
 
 /// Maximum intensity projection.
@@ -199,6 +215,11 @@ impl Reducer for Maximum {
     fn can_skip(&self, range: [f32; 2]) -> bool {
         range[1] <= self.0
     }
+    const ORDER_FREE: bool = true;
+    #[inline(always)]
+    fn priority(range: [f32; 2]) -> f32 {
+        -range[1]
+    }
 }
 
 impl Reducer for Minimum {
@@ -216,6 +237,11 @@ impl Reducer for Minimum {
     #[inline(always)]
     fn can_skip(&self, range: [f32; 2]) -> bool {
         range[0] >= self.0
+    }
+    const ORDER_FREE: bool = true;
+    #[inline(always)]
+    fn priority(range: [f32; 2]) -> f32 {
+        range[0]
     }
 }
 

@@ -115,6 +115,12 @@ impl TransferLut {
         TransferLut::bake(tf, min, max, entries, opacity_exponent)
     }
 
+    /// `(lo, scale, top, entries)`: [`TransferLut::lookup`] reads entries ⌊x⌋ and ⌊x⌋ + 1
+    /// (clamped to the last) at `x = clamp((value − lo)·scale, 0, top)`.
+    pub(crate) fn layout(&self) -> (f32, f32, f32, &[Vec4]) {
+        (self.lo, self.scale, self.top, &self.entries)
+    }
+
     /// Colour (rgb) and corrected opacity (w) at `value`.
     #[inline(always)]
     pub fn lookup(&self, value: f32) -> Vec4 {

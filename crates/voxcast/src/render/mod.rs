@@ -12,6 +12,7 @@ mod dda;
 pub mod fourier;
 mod integrate;
 pub mod iso;
+mod packet;
 pub mod progressive;
 pub mod raycast;
 pub mod shear_warp;
@@ -34,6 +35,7 @@ use crate::shade::BlinnPhong;
 pub use clip::{Clip, ClipError, CropBox, Plane};
 pub use iso::IsoSurface;
 
+pub use packet::available as ray_packets_available;
 pub use strategy::{render, render_cancellable, Connectivity, Strategy, Traversal};
 
 /// The smallest step a request may ask for, in voxels (a cap on samples per ray).
@@ -181,6 +183,10 @@ pub struct RenderSettings {
     /// DVR ray casting: in macrocells whose largest step-corrected opacity is low, take
     /// every second or fourth sample, its opacity corrected for the longer step.
     pub adaptive_step: bool,
+    /// Ray casting: trace eight rays at a time in SIMD lanes where the configuration and the
+    /// CPU allow (post-classified DVR, front to back, uniform steps, trilinear, u8 or u16
+    /// voxels; AVX2). The pixels are bitwise those of the scalar path.
+    pub ray_packets: bool,
 }
 
 impl Default for RenderSettings {
@@ -203,6 +209,7 @@ impl Default for RenderSettings {
             traversal: Traversal::Uniform,
             empty_space_skipping: true,
             adaptive_step: false,
+            ray_packets: true,
         }
     }
 }

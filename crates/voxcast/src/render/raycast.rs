@@ -69,7 +69,7 @@ impl Lattice {
     pub const ALL: Lattice = Lattice { spacing: 1, coarser: None };
 
     #[inline]
-    fn selects(self, x: usize, y: usize) -> bool {
+    pub(super) fn selects(self, x: usize, y: usize) -> bool {
         let on = |s: usize| x.is_multiple_of(s) && y.is_multiple_of(s);
         on(self.spacing) && !self.coarser.is_some_and(on)
     }
@@ -112,6 +112,9 @@ pub(super) fn render_lattice(
             .then(|| volume.macrocells()),
         lattice,
     };
+    if let Some(rendered) = super::packet::try_render(&frame) {
+        return rendered;
+    }
     with_voxels!(volume.data(), v => frame.with_filter(VoxelGrid::new(v, geometry)))
 }
 
@@ -158,13 +161,13 @@ impl Frame<'_> {
         self.volume.geometry()
     }
 
-    fn world_gradient(&self) -> WorldGradient {
+    pub(super) fn world_gradient(&self) -> WorldGradient {
         let d = DMat3::from_cols_array_2d(&self.geometry().direction()).transpose();
         WorldGradient(d.inverse().transpose().as_mat3())
     }
 
     /// Gradients shorter than this count as vanished.
-    fn min_gradient(&self) -> f32 {
+    pub(super) fn min_gradient(&self) -> f32 {
         let width = self.volume.value_range().width();
         (((width * 1e-6) / self.geometry().min_spacing()) as f32).max(f32::MIN_POSITIVE)
     }
@@ -211,12 +214,87 @@ impl Frame<'_> {
         // The reducers that can skip judge blocks by their range alone.
         let skips = matches!(self.settings.mode, Mode::Mip | Mode::Minip);
         let skip = if skips { self.skip_grid(false, |_| true) } else { None };
+        if let (true, Traversal::Uniform, Some(grid)) =
+            (R::ORDER_FREE, self.settings.traversal, skip.as_ref())
+        {
+            return self.march(|ray, jitter| self.trace_ordered(sampler, &p, ray, jitter, grid));
+        }
         self.run(sampler, &p, false, skip.as_ref())
+    }
+
+    /// One ray of an order-free reduction (MIP, MinIP): the ray's samples grouped by block
+    /// as [`Frame::trace_skipping`] groups them, the blocks visited most promising first
+    /// ([`Reducer::priority`]), and every block that can no longer change the result
+    /// skipped. The samples taken are a subset of the uniform ones at the same positions,
+    /// and those left out cannot change the value: the pixel is the same.
+    fn trace_ordered<S: Sampler, R: Reducer>(
+        &self,
+        sampler: &S,
+        integrator: &Projection<'_, R>,
+        ray: Ray,
+        jitter: f64,
+        grid: &SkipGrid<'_>,
+    ) -> Traced {
+        let segment = self.space.clip_offset(&ray, jitter);
+        let step = segment.map_or(Vec3::ZERO, |s| s.step);
+        let mut state = integrator.begin(RayContext { light: -ray.dir.as_vec3(), step });
+        let Some(segment) = segment else {
+            return Traced { pixel: integrator.finish(state), ..Traced::default() };
+        };
+        let at = |s: u32| segment.start + segment.step * s as f32;
+        let inverse = Vec3::from_array(segment.step.to_array().map(|d| {
+            if d.abs() < 1e-12 {
+                f32::INFINITY
+            } else {
+                1.0 / d.abs()
+            }
+        }));
+        // The runs of samples that certainly stay in one block: (key, first, length, range).
+        let mut runs = Vec::with_capacity(64);
+        let mut s = 0;
+        while s < segment.count {
+            let p = at(s);
+            let (range, c) = grid.range(p);
+            let inside = grid.samples_inside_fast(p, segment.step, inverse, c);
+            let run = inside.min(segment.count - 1 - s) + 1;
+            runs.push((R::priority(range), s, run, range));
+            s += run;
+        }
+        let mut traced = Traced::default();
+        loop {
+            // Drop the runs that can no longer change the result; take the best of the rest.
+            let mut best: Option<usize> = None;
+            let mut i = 0;
+            while i < runs.len() {
+                if state.can_skip(runs[i].3) {
+                    traced.skipped += u64::from(runs[i].2);
+                    runs.swap_remove(i);
+                    continue;
+                }
+                if best.is_none_or(|b| runs[i].0 < runs[b].0) {
+                    best = Some(i);
+                }
+                i += 1;
+            }
+            let Some(b) = best else { break };
+            let (_, first, length, _) = runs.swap_remove(b);
+            traced.samples += u64::from(length);
+            for s in first..first + length {
+                // Order-free reducers never stop a ray early.
+                let _ = integrator.sample(&mut state, sampler, at(s));
+            }
+        }
+        traced.pixel = integrator.finish(state);
+        traced
     }
 
     /// The frame's skip grid when empty-space skipping or the adaptive step is on, blocks
     /// visible where `visible(range)` (all of them when skipping is off).
-    fn skip_grid(&self, dilated: bool, visible: impl Fn([f32; 2]) -> bool) -> Option<SkipGrid<'_>> {
+    pub(super) fn skip_grid(
+        &self,
+        dilated: bool,
+        visible: impl Fn([f32; 2]) -> bool,
+    ) -> Option<SkipGrid<'_>> {
         let cells = self.macrocells.as_deref()?;
         let dims = self.volume.dims();
         Some(if self.settings.empty_space_skipping {
@@ -339,6 +417,40 @@ impl Frame<'_> {
     /// Traces every pixel's ray with `trace` (given the ray and its jitter fraction), tile by
     /// tile in parallel.
     pub(super) fn march(&self, trace: impl Fn(Ray, f64) -> Traced + Sync) -> Rendered {
+        self.march_tiles(|x0, y0, x1, y1| {
+            let mut out = Vec::with_capacity((x1 - x0) * (y1 - y0));
+            let mut stats = RenderStats::default();
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    if !self.lattice.selects(x, y) {
+                        out.push(Vec4::ZERO);
+                        continue;
+                    }
+                    let traced = trace(self.camera.ray(x, y), self.jitter_at(x, y));
+                    stats.add(&traced);
+                    out.push(traced.pixel);
+                }
+            }
+            (out, stats)
+        })
+    }
+
+    /// The jitter fraction of pixel (x, y): zero unless jitter is on.
+    pub(super) fn jitter_at(&self, x: usize, y: usize) -> f64 {
+        if self.settings.jitter {
+            jitter_fraction(x, y)
+        } else {
+            0.0
+        }
+    }
+
+    /// Renders tile by tile in parallel: `tile(x0, y0, x1, y1)` gives the pixels of
+    /// `x0..x1 × y0..y1` row by row (zero where the lattice does not select them) and their
+    /// counts; the tiles are assembled in a fixed order.
+    pub(super) fn march_tiles(
+        &self,
+        tile: impl Fn(usize, usize, usize, usize) -> (Vec<Vec4>, RenderStats) + Sync,
+    ) -> Rendered {
         let (width, height) = (self.camera.width(), self.camera.height());
         let tiles_x = width.div_ceil(TILE);
         let tiles = tiles_x * height.div_ceil(TILE);
@@ -350,21 +462,7 @@ impl Frame<'_> {
                 }
                 let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
                 let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
-                let mut out = Vec::with_capacity((x1 - x0) * (y1 - y0));
-                let mut stats = RenderStats::default();
-                for y in y0..y1 {
-                    for x in x0..x1 {
-                        if !self.lattice.selects(x, y) {
-                            out.push(Vec4::ZERO);
-                            continue;
-                        }
-                        let jitter = if self.settings.jitter { jitter_fraction(x, y) } else { 0.0 };
-                        let traced = trace(self.camera.ray(x, y), jitter);
-                        stats.add(&traced);
-                        out.push(traced.pixel);
-                    }
-                }
-                Some((out, stats))
+                Some(tile(x0, y0, x1, y1))
             })
             .collect();
         // Assemble the tiles in a fixed order.

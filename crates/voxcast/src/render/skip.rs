@@ -85,6 +85,13 @@ impl<'a> SkipGrid<'a> {
         self
     }
 
+    /// What ray packets need to take [`SkipGrid::block`]'s decision in SIMD lanes: the
+    /// block visibility (x fastest), the block dims, and the bounds `hi` and `cell_hi` that
+    /// `block` clamps a point with.
+    pub(crate) fn lanes(&self) -> (&[bool], [usize; 3], [f32; 3], [usize; 3]) {
+        (&self.visible, self.dims, self.hi, self.cell_hi)
+    }
+
     /// The share of blocks marked visible.
     #[cfg(test)]
     pub fn visible_share(&self) -> f64 {
@@ -109,6 +116,35 @@ impl<'a> SkipGrid<'a> {
         let (c, m) = self.block_of(p);
         let stride = self.strides.as_ref().map_or(1, |s| u32::from(s[m]));
         (Block { visible: self.visible[m], range: self.cells.ranges()[m], stride }, c)
+    }
+
+    /// The range of the block the sample at `p` reads, and the block's coordinates.
+    #[inline(always)]
+    pub fn range(&self, p: Vec3) -> ([f32; 2], [usize; 3]) {
+        let (c, m) = self.block_of(p);
+        (self.cells.ranges()[m], c)
+    }
+
+    /// [`SkipGrid::samples_inside`] for a ray that crosses many blocks, with `1 / |step|` per
+    /// axis given (∞ where the step is below 10⁻¹²). The product may differ from the quotient
+    /// by a rounding, far below the thousandth of a voxel kept from the face, so the samples
+    /// counted still stay inside.
+    #[inline(always)]
+    pub fn samples_inside_fast(&self, p: Vec3, step: Vec3, inverse: Vec3, c: [usize; 3]) -> u32 {
+        let mut k = f32::INFINITY;
+        for a in 0..3 {
+            if inverse[a].is_infinite() {
+                continue;
+            }
+            let lo = (c[a] * MACROCELL) as f32;
+            let dist = if step[a] > 0.0 { lo + MACROCELL as f32 - p[a] } else { p[a] - lo };
+            k = k.min((dist - 1e-3) * inverse[a]);
+        }
+        if k.is_finite() {
+            k.max(0.0) as u32
+        } else {
+            u32::MAX
+        }
     }
 
     /// How many further samples `p + j·step` (j = 1, 2, …) certainly stay in block `c`: those

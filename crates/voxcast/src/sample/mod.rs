@@ -89,18 +89,18 @@ pub struct VoxelGrid<'a, T> {
     data: &'a [T],
     dims: [usize; 3],
     /// `dims − 1` as f32: the upper bound of voxel space per axis.
-    hi: [f32; 3],
+    pub(crate) hi: [f32; 3],
     spacing: [f32; 3],
     /// Index offsets to the next voxel along x, y, z (0 along an axis of one voxel).
     strides: [usize; 3],
     /// Highest lower-corner index per axis for trilinear cells: `max(n − 2, 0)`, as i32 for
     /// the cheap float conversions (voxel coordinates are f32, so axes beyond 2³¹ voxels
     /// could not be addressed anyway).
-    cell_hi: [i32; 3],
+    pub(crate) cell_hi: [i32; 3],
     /// Index offsets to the next voxel along x, y, z, whatever the dims: `1, nx, nx·ny`.
-    rows: [usize; 3],
+    pub(crate) rows: [usize; 3],
     /// `1 / 2h` per axis: the central difference's divisor.
-    inv_two_spacing: [f32; 3],
+    pub(crate) inv_two_spacing: [f32; 3],
 }
 
 impl<'a, T: Voxel> VoxelGrid<'a, T> {

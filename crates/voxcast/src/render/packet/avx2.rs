@@ -1,0 +1,558 @@
+//! The eight-lane kernel: post-classified front-to-back DVR with trilinear reconstruction,
+//! optional Blinn–Phong shading and empty-space skipping, in AVX2.
+//!
+//! Every lane performs the scalar path's floating-point operations in the scalar path's
+//! order — `a + (b − a)·t` as a subtraction, a multiplication and an addition, never a fused
+//! multiply-add; positions as `start + step·i`; the same clamps, truncations and table
+//! lookups — so each pixel is bitwise the one [`super::super::raycast`] computes. Gathers
+//! replace the scalar loads: one 32-bit gather fetches the two voxels of a cell edge along x
+//! (four bytes around the pair for u8, the pair itself for u16).
+//!
+//! # Safety
+//! The functions here use AVX2 and must only run where the CPU has it; [`super::Kernel`]
+//! checks that once, before any call. Every gather reads inside the voxel slice or the
+//! table it is given: the indices come from coordinates clamped into the grid (or, for the
+//! gradient, from lanes tested to lie at least one voxel inside it), as each gather's
+//! comment says.
+#![allow(unsafe_code)]
+
+use std::arch::x86_64::*;
+
+use glam::Vec3;
+
+use super::{Kernel, LaneIn, LaneOut, LANES};
+use crate::volume::MACROCELL;
+
+/// A vector of eight f32.
+type F = __m256;
+/// A vector of eight i32 (also used as an all-ones / all-zeros lane mask).
+type I = __m256i;
+
+#[target_feature(enable = "avx2")]
+#[inline]
+fn splat(x: f32) -> F {
+    _mm256_set1_ps(x)
+}
+
+/// Loads eight lanes of f32 from an array.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn load(a: &[f32; LANES]) -> F {
+    // SAFETY: the array holds exactly eight f32.
+    unsafe { _mm256_loadu_ps(a.as_ptr()) }
+}
+
+/// Stores eight lanes of f32 to an array.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn store(v: F) -> [f32; LANES] {
+    let mut a = [0.0f32; LANES];
+    // SAFETY: the array holds exactly eight f32.
+    unsafe { _mm256_storeu_ps(a.as_mut_ptr(), v) };
+    a
+}
+
+/// Stores eight lanes of i32 to an array.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn store_i(v: I) -> [i32; LANES] {
+    let mut a = [0i32; LANES];
+    // SAFETY: the array holds exactly eight i32.
+    unsafe { _mm256_storeu_si256(a.as_mut_ptr().cast(), v) };
+    a
+}
+
+/// `a + (b − a)·t`, as the scalar lerps compute it.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn lerp(a: F, b: F, t: F) -> F {
+    _mm256_add_ps(a, _mm256_mul_ps(_mm256_sub_ps(b, a), t))
+}
+
+/// The trilinear blend of eight corner values `c[dz][dy][dx]`, in the scalar order.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn blend(c: [[[F; 2]; 2]; 2], fx: F, fy: F, fz: F) -> F {
+    let c00 = lerp(c[0][0][0], c[0][0][1], fx);
+    let c10 = lerp(c[0][1][0], c[0][1][1], fx);
+    let c01 = lerp(c[1][0][0], c[1][0][1], fx);
+    let c11 = lerp(c[1][1][0], c[1][1][1], fx);
+    lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz)
+}
+
+/// How the kernel reads voxels of one type.
+trait Lanes: Copy {
+    /// Voxels `row` and `row + 1` of each lane, as f32. Every lane must satisfy
+    /// `0 ≤ row` and `row + 1 < len`; `row ≥ 2` holds for every lane unless `low` is true.
+    ///
+    /// # Safety
+    /// AVX2 present; `data` points to `len` voxels with the conditions above.
+    unsafe fn pair(data: *const u8, row: I, low: bool) -> (F, F);
+    /// Voxels `row − 1 … row + 2` of each lane, as f32. Every lane must satisfy `row ≥ 1`
+    /// and `row + 2 < len`.
+    ///
+    /// # Safety
+    /// AVX2 present; `data` points to `len` voxels with the conditions above.
+    unsafe fn quad(data: *const u8, row: I) -> [F; 4];
+}
+
+#[derive(Clone, Copy)]
+struct U8;
+#[derive(Clone, Copy)]
+struct U16;
+
+impl Lanes for U8 {
+    #[inline(always)]
+    unsafe fn pair(data: *const u8, row: I, low: bool) -> (F, F) {
+        // SAFETY (for the whole body): AVX2 per the contract. The four bytes read per lane
+        // start at max(row − 2, 0) and end at row + 1 < len (or at 3 < len when row < 2:
+        // the grid has at least 2×2×2 voxels).
+        unsafe {
+            let bytes = _mm256_set1_epi32(0xff);
+            let g = if low {
+                let start = _mm256_max_epi32(
+                    _mm256_sub_epi32(row, _mm256_set1_epi32(2)),
+                    _mm256_setzero_si256(),
+                );
+                let shift = _mm256_slli_epi32(_mm256_sub_epi32(row, start), 3);
+                _mm256_srlv_epi32(_mm256_i32gather_epi32::<1>(data.cast(), start), shift)
+            } else {
+                let start = _mm256_sub_epi32(row, _mm256_set1_epi32(2));
+                _mm256_srli_epi32(_mm256_i32gather_epi32::<1>(data.cast(), start), 16)
+            };
+            let a = _mm256_cvtepi32_ps(_mm256_and_si256(g, bytes));
+            let b = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(g, 8), bytes));
+            (a, b)
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn quad(data: *const u8, row: I) -> [F; 4] {
+        // SAFETY: AVX2 per the contract; bytes row − 1 … row + 2 are inside per the contract.
+        unsafe {
+            let bytes = _mm256_set1_epi32(0xff);
+            let start = _mm256_sub_epi32(row, _mm256_set1_epi32(1));
+            let g = _mm256_i32gather_epi32::<1>(data.cast(), start);
+            let byte = |s: i32| match s {
+                0 => _mm256_cvtepi32_ps(_mm256_and_si256(g, bytes)),
+                1 => _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(g, 8), bytes)),
+                2 => _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(g, 16), bytes)),
+                _ => _mm256_cvtepi32_ps(_mm256_srli_epi32(g, 24)),
+            };
+            [byte(0), byte(1), byte(2), byte(3)]
+        }
+    }
+}
+
+impl Lanes for U16 {
+    #[inline(always)]
+    unsafe fn pair(data: *const u8, row: I, _low: bool) -> (F, F) {
+        // SAFETY: AVX2 per the contract; the two u16 at row and row + 1 < len are inside.
+        unsafe {
+            let g = _mm256_i32gather_epi32::<2>(data.cast(), row);
+            let a = _mm256_cvtepi32_ps(_mm256_and_si256(g, _mm256_set1_epi32(0xffff)));
+            let b = _mm256_cvtepi32_ps(_mm256_srli_epi32(g, 16));
+            (a, b)
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn quad(data: *const u8, row: I) -> [F; 4] {
+        // SAFETY: pairs at row − 1 (≥ 0) and row + 1 (row + 2 < len) per the contract.
+        unsafe {
+            let (a, b) = Self::pair(data, _mm256_sub_epi32(row, _mm256_set1_epi32(1)), true);
+            let (c, d) = Self::pair(data, _mm256_add_epi32(row, _mm256_set1_epi32(1)), true);
+            [a, b, c, d]
+        }
+    }
+}
+
+/// Traces up to eight rays; lanes with `count == 0` are padding.
+pub(super) fn trace(kernel: &Kernel<'_>, lanes: &[LaneIn; LANES]) -> [LaneOut; LANES] {
+    assert!(kernel.has_avx2(), "the AVX2 kernel needs AVX2");
+    // SAFETY: AVX2 is present (asserted); the voxel slice matches the kernel's dims.
+    unsafe {
+        match kernel.voxels {
+            super::Voxels::U8(d) => trace_lanes::<U8>(kernel, d.as_ptr(), lanes),
+            super::Voxels::U16(d) => trace_lanes::<U16>(kernel, d.as_ptr().cast(), lanes),
+        }
+    }
+}
+
+/// Per-lane inputs as vectors.
+struct Rays {
+    start: [F; 3],
+    step: [F; 3],
+    light: [F; 3],
+    count: I,
+}
+
+/// # Safety
+/// AVX2 present; `data` points to the kernel's voxels (`dims` of them, of type `L`).
+#[target_feature(enable = "avx2")]
+unsafe fn trace_lanes<L: Lanes>(
+    kernel: &Kernel<'_>,
+    data: *const u8,
+    lanes: &[LaneIn; LANES],
+) -> [LaneOut; LANES] {
+    let column = |f: &dyn Fn(&LaneIn) -> f32| load(&std::array::from_fn(|l| f(&lanes[l])));
+    let rays = Rays {
+        start: [column(&|l| l.start.x), column(&|l| l.start.y), column(&|l| l.start.z)],
+        step: [column(&|l| l.step.x), column(&|l| l.step.y), column(&|l| l.step.z)],
+        light: [column(&|l| l.light.x), column(&|l| l.light.y), column(&|l| l.light.z)],
+        // SAFETY: the array holds exactly eight i32.
+        count: unsafe {
+            _mm256_loadu_si256(
+                std::array::from_fn::<i32, LANES, _>(|l| lanes[l].count as i32).as_ptr().cast(),
+            )
+        },
+    };
+    let counts: [u32; LANES] = std::array::from_fn(|l| lanes[l].count);
+    let max_count = counts.iter().copied().max().unwrap_or(0);
+
+    let mut color = [_mm256_setzero_ps(); 3];
+    let mut alpha = _mm256_setzero_ps();
+    // Lanes that stopped early (and padding, which never starts).
+    let mut done = _mm256_cmpeq_epi32(rays.count, _mm256_setzero_si256());
+    let mut taken = _mm256_setzero_si256();
+    let mut skipped = _mm256_setzero_si256();
+    // Skipping: the sample index at which each lane must look up its block again, and
+    // whether its current block is visible (a mask).
+    let mut next = _mm256_setzero_si256();
+    let mut visible = _mm256_setzero_si256();
+
+    let mut s = 0u32;
+    while s < max_count {
+        let here = _mm256_set1_epi32(s as i32);
+        let running = _mm256_andnot_si256(done, _mm256_cmpgt_epi32(rays.count, here));
+        if _mm256_testz_si256(running, running) == 1 {
+            break;
+        }
+        if let Some(grid) = &kernel.skip {
+            // Lanes that reached the end of their block's run look up the next block.
+            let stale = _mm256_and_si256(
+                running,
+                _mm256_cmpgt_epi32(_mm256_add_epi32(here, _mm256_set1_epi32(1)), next),
+            );
+            if _mm256_testz_si256(stale, stale) == 0 {
+                let (run, seen) = block_runs(grid, &rays, s);
+                next = _mm256_blendv_epi8(next, _mm256_add_epi32(here, run), stale);
+                visible = _mm256_blendv_epi8(visible, seen, stale);
+            }
+            let seen = _mm256_and_si256(visible, running);
+            if _mm256_testz_si256(seen, seen) == 1 {
+                // Every running lane is in a block it cannot see: leap together to where
+                // the first of them leaves its block.
+                let ends = store_i(_mm256_blendv_epi8(_mm256_set1_epi32(i32::MAX), next, running));
+                let end = ends.iter().copied().min().unwrap_or(i32::MAX) as u32;
+                let leap = _mm256_and_si256(running, _mm256_set1_epi32((end - s) as i32));
+                skipped = _mm256_add_epi32(skipped, leap);
+                s = end;
+                continue;
+            }
+        }
+        // SAFETY: AVX2 present and `data` as the contract says.
+        unsafe { sample::<L>(kernel, data, &rays, s, running, &mut color, &mut alpha) };
+        taken = _mm256_sub_epi32(taken, running);
+        done = _mm256_or_si256(
+            done,
+            _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GE_OQ>(alpha, splat(kernel.threshold))),
+        );
+        s += 1;
+    }
+
+    let (r, g, b, a) = (store(color[0]), store(color[1]), store(color[2]), store(alpha));
+    let (taken, done, skipped) = (store_i(taken), store_i(done), store_i(skipped));
+    std::array::from_fn(|l| LaneOut {
+        color: Vec3::new(r[l], g[l], b[l]),
+        alpha: a[l],
+        samples: taken[l] as u64,
+        skipped: skipped[l] as u64,
+        terminated: lanes[l].count > 0 && done[l] != 0,
+    })
+}
+
+/// [`super::super::skip::SkipGrid::block`] and `samples_inside` for every lane at sample `s`:
+/// how many samples from `s` on stay in the lane's block (at least 1, at most to the end of
+/// its segment), and whether the block is visible (a mask).
+#[target_feature(enable = "avx2")]
+#[inline]
+fn block_runs(grid: &super::SkipLanes, rays: &Rays, s: u32) -> (I, I) {
+    const SHIFT: u32 = MACROCELL.trailing_zeros();
+    const _: () = assert!(MACROCELL.is_power_of_two());
+    let zero = _mm256_setzero_ps();
+    let t = splat(s as f32);
+    let p = [0, 1, 2].map(|a| _mm256_add_ps(rays.start[a], _mm256_mul_ps(rays.step[a], t)));
+    let c = [0, 1, 2].map(|a| {
+        let x = _mm256_min_ps(_mm256_max_ps(p[a], zero), splat(grid.hi[a]));
+        let cell = _mm256_min_epi32(_mm256_cvttps_epi32(x), _mm256_set1_epi32(grid.cell_hi[a]));
+        _mm256_min_epi32(
+            _mm256_srli_epi32::<{ SHIFT as i32 }>(cell),
+            _mm256_set1_epi32(grid.dims[a] - 1),
+        )
+    });
+    let index = _mm256_add_epi32(
+        c[0],
+        _mm256_mullo_epi32(
+            _mm256_set1_epi32(grid.dims[0]),
+            _mm256_add_epi32(c[1], _mm256_mullo_epi32(_mm256_set1_epi32(grid.dims[1]), c[2])),
+        ),
+    );
+    // SAFETY: each block coordinate is clamped to 0 ..= dims − 1, so the index is inside the
+    // table of dims[0]·dims[1]·dims[2] entries.
+    let seen = unsafe { _mm256_i32gather_epi32::<4>(grid.visible.as_ptr(), index) };
+    // The samples that stay a thousandth of a voxel inside the exit face, per axis.
+    let mut k = splat(f32::INFINITY);
+    for a in 0..3 {
+        let d = rays.step[a];
+        let ad = _mm256_andnot_ps(splat(-0.0), d);
+        let lo = _mm256_cvtepi32_ps(_mm256_mullo_epi32(c[a], _mm256_set1_epi32(MACROCELL as i32)));
+        let ahead = _mm256_sub_ps(_mm256_add_ps(lo, splat(MACROCELL as f32)), p[a]);
+        let behind = _mm256_sub_ps(p[a], lo);
+        let dist = _mm256_blendv_ps(behind, ahead, _mm256_cmp_ps::<_CMP_GT_OQ>(d, zero));
+        let ka = _mm256_div_ps(_mm256_sub_ps(dist, splat(1e-3)), ad);
+        let moving = _mm256_cmp_ps::<_CMP_GE_OQ>(ad, splat(1e-12));
+        k = _mm256_min_ps(k, _mm256_blendv_ps(splat(f32::INFINITY), ka, moving));
+    }
+    let k = _mm256_min_ps(_mm256_max_ps(k, zero), splat((1u32 << 30) as f32));
+    let left = _mm256_sub_epi32(rays.count, _mm256_set1_epi32(s as i32 + 1));
+    let run =
+        _mm256_add_epi32(_mm256_min_epi32(_mm256_cvttps_epi32(k), left), _mm256_set1_epi32(1));
+    (run, seen)
+}
+
+/// One sample of every `active` lane at index `s`: classify, shade, composite.
+///
+/// # Safety
+/// AVX2 present; `data` as for [`trace_lanes`].
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn sample<L: Lanes>(
+    kernel: &Kernel<'_>,
+    data: *const u8,
+    rays: &Rays,
+    s: u32,
+    active: I,
+    color: &mut [F; 3],
+    alpha: &mut F,
+) {
+    let g = &kernel.grid;
+    let t = splat(s as f32);
+    let p = [0, 1, 2].map(|a| _mm256_add_ps(rays.start[a], _mm256_mul_ps(rays.step[a], t)));
+
+    // The value: Trilinear::value, lane by lane.
+    let zero = _mm256_setzero_ps();
+    let x = [0, 1, 2].map(|a| _mm256_min_ps(_mm256_max_ps(p[a], zero), splat(g.hi[a])));
+    let cell = [0, 1, 2]
+        .map(|a| _mm256_min_epi32(_mm256_cvttps_epi32(x[a]), _mm256_set1_epi32(g.cell_hi[a])));
+    let f = [0, 1, 2].map(|a| _mm256_sub_ps(x[a], _mm256_cvtepi32_ps(cell[a])));
+    let (sy, sz) = (_mm256_set1_epi32(g.rows[1]), _mm256_set1_epi32(g.rows[2]));
+    let base = _mm256_add_epi32(
+        _mm256_add_epi32(cell[0], _mm256_mullo_epi32(sy, cell[1])),
+        _mm256_mullo_epi32(sz, cell[2]),
+    );
+    // SAFETY: the cell's lower corner is clamped to the grid with one voxel to spare on
+    // every axis, so rows base … base + sy + sz and their x-neighbour are inside; only the
+    // first row can start below 2.
+    let (c000, c001) = unsafe { L::pair(data, base, true) };
+    let (c010, c011) = unsafe { L::pair(data, _mm256_add_epi32(base, sy), false) };
+    let (c100, c101) = unsafe { L::pair(data, _mm256_add_epi32(base, sz), false) };
+    let (c110, c111) =
+        unsafe { L::pair(data, _mm256_add_epi32(_mm256_add_epi32(base, sz), sy), false) };
+    let value =
+        blend([[[c000, c001], [c010, c011]], [[c100, c101], [c110, c111]]], f[0], f[1], f[2]);
+
+    // Classification: TransferLut::lookup.
+    let lut = &kernel.lut;
+    let xl = _mm256_min_ps(
+        _mm256_max_ps(_mm256_mul_ps(_mm256_sub_ps(value, splat(lut.lo)), splat(lut.scale)), zero),
+        splat(lut.top),
+    );
+    let entry = _mm256_cvttps_epi32(xl);
+    let frac = _mm256_sub_ps(xl, _mm256_cvtepi32_ps(entry));
+    let channel = |c: usize| {
+        let table = lut.channels[c].as_ptr();
+        // SAFETY: entry is in 0 ..= last and each channel holds last + 2 entries (the last
+        // repeated), so entry + 1 is inside too.
+        unsafe {
+            let a = _mm256_i32gather_ps::<4>(table, entry);
+            let b = _mm256_i32gather_ps::<4>(table.add(1), entry);
+            lerp(a, b, frac)
+        }
+    };
+    let opacity = channel(3);
+    let visible =
+        _mm256_and_si256(active, _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(opacity, zero)));
+    if _mm256_testz_si256(visible, visible) == 1 {
+        return;
+    }
+    let mut rgb = [channel(0), channel(1), channel(2)];
+
+    if let Some(shading) = &kernel.shading {
+        // SAFETY: AVX2 present; `data` as for trace_lanes.
+        let axis = unsafe { axis_gradient::<L>(kernel, data, &p, visible) };
+        // WorldGradient::at: the matrix's columns times the components, in glam's order.
+        let m = &shading.world;
+        let world = [0, 1, 2].map(|r| {
+            let col = |c: usize| splat(m.col(c)[r]);
+            _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(col(0), axis[0]), _mm256_mul_ps(col(1), axis[1])),
+                _mm256_mul_ps(col(2), axis[2]),
+            )
+        });
+        let dot3 = |a: &[F; 3], b: &[F; 3]| {
+            _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(a[0], b[0]), _mm256_mul_ps(a[1], b[1])),
+                _mm256_mul_ps(a[2], b[2]),
+            )
+        };
+        let magnitude = _mm256_sqrt_ps(dot3(&world, &world));
+        let lit = _mm256_cmp_ps::<_CMP_GT_OQ>(magnitude, splat(shading.min_gradient));
+        if _mm256_movemask_ps(_mm256_and_ps(lit, _mm256_castsi256_ps(visible))) != 0 {
+            let normal = world.map(|c| _mm256_div_ps(c, magnitude));
+            // BlinnPhong::shade: |N·L|, the specular power, then rgb·(ka + kd·|N·L|) + ks·spec.
+            let sign = splat(-0.0);
+            let n_dot_l = _mm256_andnot_ps(sign, dot3(&normal, &rays.light));
+            let phong = &shading.phong;
+            let specular =
+                if phong.specular > 0.0 { power(n_dot_l, phong.shininess) } else { zero };
+            let factor =
+                _mm256_add_ps(splat(phong.ambient), _mm256_mul_ps(splat(phong.diffuse), n_dot_l));
+            let highlight = _mm256_mul_ps(splat(phong.specular), specular);
+            for c in &mut rgb {
+                let shaded = _mm256_add_ps(_mm256_mul_ps(*c, factor), highlight);
+                *c = _mm256_blendv_ps(*c, shaded, lit);
+            }
+        }
+    }
+
+    // FrontToBack::add, for the visible lanes only.
+    let w = _mm256_and_ps(
+        _mm256_mul_ps(_mm256_sub_ps(splat(1.0), *alpha), opacity),
+        _mm256_castsi256_ps(visible),
+    );
+    for (acc, c) in color.iter_mut().zip(rgb) {
+        *acc = _mm256_add_ps(*acc, _mm256_mul_ps(w, c));
+    }
+    *alpha = _mm256_add_ps(*alpha, w);
+}
+
+/// `x^n` lane by lane as `shade`'s `power` computes it: repeated squaring for a whole `n`
+/// up to 64, `powf` otherwise.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn power(x: F, n: f32) -> F {
+    let whole = n as i32;
+    if whole as f32 == n && (0..=64).contains(&whole) {
+        let (mut base, mut e, mut acc) = (x, whole, splat(1.0));
+        while e > 0 {
+            if e & 1 == 1 {
+                acc = _mm256_mul_ps(acc, base);
+            }
+            base = _mm256_mul_ps(base, base);
+            e >>= 1;
+        }
+        acc
+    } else {
+        let v = store(x);
+        load(&v.map(|x| x.powf(n)))
+    }
+}
+
+/// The axis gradient (Trilinear::axis_gradient) of the `wanted` lanes at `p`: the fused
+/// central differences one voxel or more inside the grid, the scalar one-sided rule
+/// elsewhere. Other lanes get an unspecified finite value.
+///
+/// # Safety
+/// AVX2 present; `data` as for [`trace_lanes`].
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn axis_gradient<L: Lanes>(
+    kernel: &Kernel<'_>,
+    data: *const u8,
+    p: &[F; 3],
+    wanted: I,
+) -> [F; 3] {
+    let g = &kernel.grid;
+    // p ± 1 inside on every axis and the cell's neighbours exist (false for NaN).
+    let inside = [0, 1, 2].map(|a| {
+        _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_GE_OQ>(p[a], splat(1.0)),
+            _mm256_cmp_ps::<_CMP_LT_OQ>(p[a], splat(g.hi[a] - 1.0)),
+        )
+    });
+    let interior =
+        _mm256_castps_si256(_mm256_and_ps(_mm256_and_ps(inside[0], inside[1]), inside[2]));
+    // Lanes outside read a safe cell (1, 1, 1) and are replaced below.
+    let one = _mm256_set1_epi32(1);
+    let cell = [0, 1, 2].map(|a| _mm256_blendv_epi8(one, _mm256_cvttps_epi32(p[a]), interior));
+    let f = [0, 1, 2].map(|a| _mm256_sub_ps(p[a], _mm256_cvtepi32_ps(cell[a])));
+    let (sy, sz) = (_mm256_set1_epi32(g.rows[1]), _mm256_set1_epi32(g.rows[2]));
+    let base = _mm256_add_epi32(
+        _mm256_add_epi32(cell[0], _mm256_mullo_epi32(sy, cell[1])),
+        _mm256_mullo_epi32(sz, cell[2]),
+    );
+    let row = |dy: i32, dz: i32| {
+        _mm256_add_epi32(
+            base,
+            _mm256_add_epi32(
+                _mm256_mullo_epi32(sy, _mm256_set1_epi32(dy)),
+                _mm256_mullo_epi32(sz, _mm256_set1_epi32(dz)),
+            ),
+        )
+    };
+    // SAFETY (every gather below): the lanes read cells at least one voxel inside the grid
+    // (interior, or the cell (1, 1, 1) of a grid of at least 4 voxels per axis, which the
+    // kernel requires for shading), so rows j − 1 … j + 2 and k − 1 … k + 2 exist and
+    // x runs over i − 1 … i + 2 inside the row.
+    // x: voxels i − 1 … i + 2 of the cell's four rows, [dz][dy].
+    let q = [0, 1].map(|dz| [0, 1].map(|dy| unsafe { L::quad(data, row(dy, dz)) }));
+    // y: rows j − 1 and j + 2 at k and k + 1, voxels i and i + 1, [dz].
+    let y_lo = [0, 1].map(|dz| unsafe { L::quad(data, row(-1, dz)) });
+    let y_hi = [0, 1].map(|dz| unsafe { L::quad(data, row(2, dz)) });
+    // z: rows k − 1 and k + 2 at j and j + 1, [dy].
+    let z_lo = [0, 1].map(|dy| unsafe { L::quad(data, row(dy, -1)) });
+    let z_hi = [0, 1].map(|dy| unsafe { L::quad(data, row(dy, 2)) });
+    // Corner (dx, dy, dz) is voxel i + dx of q[dz][dy], i.e. entry 1 + dx of the quad.
+    let v = |dz: usize, dy: usize, dx: usize| q[dz][dy][1 + dx];
+    let corners = |d: &dyn Fn(usize, usize, usize) -> F| {
+        [0, 1].map(|dz| [0, 1].map(|dy| [0, 1].map(|dx| d(dz, dy, dx))))
+    };
+    let dx = corners(&|dz, dy, dx| _mm256_sub_ps(q[dz][dy][2 + dx], q[dz][dy][dx]));
+    let dy = corners(&|dz, dy, dx| {
+        if dy == 0 {
+            _mm256_sub_ps(v(dz, 1, dx), y_lo[dz][1 + dx])
+        } else {
+            _mm256_sub_ps(y_hi[dz][1 + dx], v(dz, 0, dx))
+        }
+    });
+    let dz = corners(&|dz, dy, dx| {
+        if dz == 0 {
+            _mm256_sub_ps(v(1, dy, dx), z_lo[dy][1 + dx])
+        } else {
+            _mm256_sub_ps(z_hi[dy][1 + dx], v(0, dy, dx))
+        }
+    });
+    let h = &kernel.grid.inv_two_spacing;
+    let mut out = [
+        _mm256_mul_ps(blend(dx, f[0], f[1], f[2]), splat(h[0])),
+        _mm256_mul_ps(blend(dy, f[0], f[1], f[2]), splat(h[1])),
+        _mm256_mul_ps(blend(dz, f[0], f[1], f[2]), splat(h[2])),
+    ];
+    // The wanted lanes outside: the scalar rule.
+    let border = _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_andnot_si256(interior, wanted)));
+    if border != 0 {
+        let (px, py, pz) = (store(p[0]), store(p[1]), store(p[2]));
+        let mut lanes = out.map(|v| store(v));
+        for l in 0..LANES {
+            if border >> l & 1 == 1 {
+                let a = (kernel.border_gradient)(Vec3::new(px[l], py[l], pz[l]));
+                for (axis, lane) in lanes.iter_mut().enumerate() {
+                    lane[l] = a[axis];
+                }
+            }
+        }
+        out = lanes.map(|a| load(&a));
+    }
+    out
+}

@@ -1,0 +1,313 @@
+//! Ray packets: eight rays at a time in SIMD lanes, for the common case of ray casting —
+//! post-classified DVR, front to back, uniform steps, trilinear reconstruction of u8 or u16
+//! voxels, shaded or not, with empty-space skipping and early ray termination.
+//!
+//! The scalar path ([`super::raycast`]) is the reference: the kernel performs its
+//! floating-point operations in its order, so every pixel is bitwise the same (the tests
+//! compare the two). Rays are grouped eight by eight in a tile's pixel order; each lane keeps
+//! its own clipped segment, jitter, light direction and termination. Empty-space skipping
+//! takes the scalar path's block decision per lane; the packet leaps when no running lane is
+//! in a visible block, and otherwise samples every running lane — a lane in an invisible
+//! block then adds exact zeros, so its pixel does not depend on its neighbours.
+//!
+//! The kernel needs AVX2 (x86-64, checked at run time); elsewhere, and for any other
+//! configuration, the scalar path renders. `RenderSettings::ray_packets` turns it off.
+
+use glam::{Mat3, Vec3, Vec4};
+
+use super::raycast::{Frame, Rendered, Traced};
+use super::{Classification, Mode, Order, Traversal};
+use crate::classify::lut::TransferLut;
+use crate::composite::{Compositor, FrontToBack};
+use crate::sample::{Filter, Sampler, Trilinear, VoxelGrid};
+use crate::shade::BlinnPhong;
+use crate::volume::{VoxelData, VoxelType};
+use crate::RenderStats;
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
+/// Rays per packet.
+pub(crate) const LANES: usize = 8;
+/// Pixel rows per packet (of `LANES / PACKET_ROWS` columns).
+const PACKET_ROWS: usize = 2;
+
+/// One ray of a packet: its clipped segment (voxel space) and its light direction.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct LaneIn {
+    pub start: Vec3,
+    pub step: Vec3,
+    /// Samples on the segment; 0 for a padding lane.
+    pub count: u32,
+    /// Unit direction towards the light (the camera), world space.
+    pub light: Vec3,
+}
+
+/// What one lane's ray gives.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct LaneOut {
+    pub color: Vec3,
+    pub alpha: f32,
+    pub samples: u64,
+    pub skipped: u64,
+    pub terminated: bool,
+}
+
+/// The voxels the kernel reads.
+#[derive(Clone, Copy)]
+pub(crate) enum Voxels<'a> {
+    U8(&'a [u8]),
+    U16(&'a [u16]),
+}
+
+/// The transfer table as four channels, each with its last entry repeated, so that the
+/// entry after any index the lookup produces exists.
+pub(crate) struct LutLanes {
+    pub lo: f32,
+    pub scale: f32,
+    pub top: f32,
+    pub channels: [Vec<f32>; 4],
+}
+
+impl LutLanes {
+    fn new(lut: &TransferLut) -> Self {
+        let (lo, scale, top, entries) = lut.layout();
+        let channels = std::array::from_fn(|c| {
+            let mut ch: Vec<f32> = entries.iter().map(|e| e[c]).collect();
+            ch.push(entries[entries.len() - 1][c]);
+            ch
+        });
+        LutLanes { lo, scale, top, channels }
+    }
+}
+
+/// The grid's bounds and strides as the trilinear sampler holds them.
+pub(crate) struct GridLanes {
+    pub hi: [f32; 3],
+    pub cell_hi: [i32; 3],
+    /// `1, nx, nx·ny`.
+    pub rows: [i32; 3],
+    pub inv_two_spacing: [f32; 3],
+}
+
+/// The skip grid's block decision in lane form ([`super::skip::SkipGrid::block`] and
+/// `samples_inside`).
+pub(crate) struct SkipLanes {
+    /// Per block: −1 (all bits set) where visible, 0 where not.
+    pub visible: Vec<i32>,
+    pub dims: [i32; 3],
+    pub hi: [f32; 3],
+    pub cell_hi: [i32; 3],
+}
+
+impl SkipLanes {
+    fn new(grid: &super::skip::SkipGrid<'_>) -> Self {
+        let (visible, dims, hi, cell_hi) = grid.lanes();
+        SkipLanes {
+            visible: visible.iter().map(|&v| -i32::from(v)).collect(),
+            dims: dims.map(|n| n as i32),
+            hi,
+            cell_hi: cell_hi.map(|n| n as i32),
+        }
+    }
+}
+
+/// Shading inputs.
+pub(crate) struct Shading {
+    pub phong: BlinnPhong,
+    /// `D^{-T}`, voxel-axis gradient to world gradient.
+    pub world: Mat3,
+    pub min_gradient: f32,
+}
+
+/// One frame's inputs to the kernel.
+pub(crate) struct Kernel<'a> {
+    pub voxels: Voxels<'a>,
+    pub grid: GridLanes,
+    pub lut: LutLanes,
+    pub skip: Option<SkipLanes>,
+    pub shading: Option<Shading>,
+    /// Early ray termination: the opacity at which a lane stops (infinite: never).
+    pub threshold: f32,
+    /// The scalar sampler's axis gradient, for lanes at the border.
+    pub border_gradient: &'a (dyn Fn(Vec3) -> Vec3 + Sync),
+}
+
+impl Kernel<'_> {
+    /// True when the CPU runs the AVX2 kernel.
+    pub fn has_avx2(&self) -> bool {
+        available()
+    }
+}
+
+/// True when this CPU can run ray packets.
+pub fn available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Renders `frame` with ray packets when its settings, its voxels and the CPU allow;
+/// `None` leaves it to the scalar path.
+pub(super) fn try_render(frame: &Frame<'_>) -> Option<Rendered> {
+    let s = frame.settings;
+    let dims = frame.volume.dims();
+    let least = if s.shading.is_some() { 4 } else { 2 };
+    let eligible = s.ray_packets
+        && s.mode == Mode::Dvr
+        && matches!(s.classification, Classification::PostClassified)
+        && s.order == Order::FrontToBack
+        && s.traversal == Traversal::Uniform
+        && s.filter == Filter::Trilinear
+        && !s.adaptive_step
+        && frame.tf.gradient_opacity().is_none()
+        && dims.iter().all(|&n| n >= least)
+        && frame.volume.geometry().voxel_count() <= i32::MAX as usize
+        && matches!(frame.volume.voxel_type(), VoxelType::U8 | VoxelType::U16)
+        && segments_fit(frame)
+        && available();
+    if !eligible {
+        return None;
+    }
+    Some(match frame.volume.data() {
+        VoxelData::U8(d) => render_typed(frame, d, Voxels::U8(d)),
+        VoxelData::U16(d) => render_typed(frame, d, Voxels::U16(d)),
+        _ => return None,
+    })
+}
+
+/// True when no segment can hold more samples than a lane counts (i32): the longest
+/// chord over the step, with room to spare.
+fn segments_fit(frame: &Frame<'_>) -> bool {
+    let g = frame.volume.geometry();
+    let chord: f64 =
+        (0..3).map(|a| ((g.dims()[a] - 1) as f64 * g.spacing()[a]).powi(2)).sum::<f64>().sqrt();
+    chord / (frame.settings.step * g.min_spacing()) < (1u64 << 30) as f64
+}
+
+fn render_typed<T: crate::volume::Voxel>(
+    frame: &Frame<'_>,
+    data: &[T],
+    voxels: Voxels<'_>,
+) -> Rendered {
+    let grid = VoxelGrid::new(data, frame.volume.geometry());
+    let sampler = Trilinear(grid);
+    let border = |p: Vec3| sampler.axis_gradient(p);
+    let lut = frame.lut;
+    let settings = frame.settings;
+    let kernel = Kernel {
+        voxels,
+        grid: GridLanes {
+            hi: grid.hi,
+            cell_hi: grid.cell_hi,
+            rows: [1, grid.rows[1] as i32, grid.rows[2] as i32],
+            inv_two_spacing: grid.inv_two_spacing,
+        },
+        lut: LutLanes::new(lut),
+        skip: frame
+            .skip_grid(false, |r| lut.any_visible(r[0], r[1], 0))
+            .map(|g| SkipLanes::new(&g)),
+        shading: settings.shading.map(|phong| Shading {
+            phong,
+            world: frame.world_gradient().0,
+            min_gradient: frame.min_gradient(),
+        }),
+        threshold: if settings.early_ray_termination >= 1.0 {
+            f32::INFINITY
+        } else {
+            settings.early_ray_termination
+        },
+        border_gradient: &border,
+    };
+    frame.march_tiles(|x0, y0, x1, y1| trace_tile(frame, &kernel, [x0, y0, x1, y1]))
+}
+
+/// The pixels of one tile, row by row, and its counts.
+fn trace_tile(
+    frame: &Frame<'_>,
+    kernel: &Kernel<'_>,
+    [x0, y0, x1, y1]: [usize; 4],
+) -> (Vec<Vec4>, RenderStats) {
+    let background = frame.settings.background;
+    let width = x1 - x0;
+    let mut out = vec![Vec4::ZERO; width * (y1 - y0)];
+    let mut stats = RenderStats::default();
+    let mut lanes = [LaneIn::default(); LANES];
+    let mut slots = [0usize; LANES];
+    let mut pending = 0;
+    let flush = |lanes: &mut [LaneIn; LANES],
+                 slots: &[usize; LANES],
+                 n: usize,
+                 out: &mut [Vec4],
+                 stats: &mut RenderStats| {
+        let traced = trace_packet(kernel, lanes);
+        for l in 0..n {
+            let r = traced[l];
+            let pixel = FrontToBack::from_parts(r.color, r.alpha).finish(background);
+            out[slots[l]] = pixel;
+            stats.add(&Traced {
+                pixel,
+                samples: r.samples,
+                skipped: r.skipped,
+                terminated: r.terminated,
+            });
+        }
+        *lanes = [LaneIn::default(); LANES];
+    };
+    // Packets of 4×2 pixels: neighbouring rays, so that they tend to share blocks.
+    let pixels = (y0..y1).step_by(PACKET_ROWS).flat_map(|ya| {
+        (x0..x1).step_by(LANES / PACKET_ROWS).flat_map(move |xa| {
+            (ya..(ya + PACKET_ROWS).min(y1))
+                .flat_map(move |y| (xa..(xa + LANES / PACKET_ROWS).min(x1)).map(move |x| (x, y)))
+        })
+    });
+    for (x, y) in pixels {
+        {
+            if !frame.lattice.selects(x, y) {
+                continue;
+            }
+            let slot = (y - y0) * width + (x - x0);
+            let ray = frame.camera.ray(x, y);
+            match frame.space.clip_offset(&ray, frame.jitter_at(x, y)) {
+                None => {
+                    let pixel = FrontToBack::new(kernel.threshold).finish(background);
+                    out[slot] = pixel;
+                    stats.add(&Traced { pixel, ..Traced::default() });
+                }
+                Some(segment) => {
+                    lanes[pending] = LaneIn {
+                        start: segment.start,
+                        step: segment.step,
+                        count: segment.count,
+                        light: -ray.dir.as_vec3(),
+                    };
+                    slots[pending] = slot;
+                    pending += 1;
+                    if pending == LANES {
+                        flush(&mut lanes, &slots, pending, &mut out, &mut stats);
+                        pending = 0;
+                    }
+                }
+            }
+        }
+    }
+    if pending > 0 {
+        flush(&mut lanes, &slots, pending, &mut out, &mut stats);
+    }
+    (out, stats)
+}
+
+#[cfg(target_arch = "x86_64")]
+fn trace_packet(kernel: &Kernel<'_>, lanes: &[LaneIn; LANES]) -> [LaneOut; LANES] {
+    avx2::trace(kernel, lanes)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn trace_packet(_: &Kernel<'_>, _: &[LaneIn; LANES]) -> [LaneOut; LANES] {
+    unreachable!("ray packets are only chosen where the CPU has them")
+}

@@ -1,0 +1,226 @@
+//! Ray packets (eight rays in SIMD lanes) and the ordered MIP walk are fast paths of ray
+//! casting; the scalar paths are their references. Both are asserted **bitwise** equal to
+//! them: the packet kernel performs the scalar floating-point operations in the scalar order,
+//! and the ordered walk leaves out only samples that cannot change the reduction.
+
+use glam::DVec3;
+use voxcast::camera::{Camera, Orbit, Projection};
+use voxcast::classify::TransferFunction;
+use voxcast::phantom::Phantom;
+use voxcast::render::progressive::render_progressive;
+use voxcast::render::{
+    ray_packets_available, render, Clip, CropBox, Mode, Plane, RenderSettings, RenderStats,
+};
+use voxcast::shade::BlinnPhong;
+use voxcast::volume::Geometry;
+use voxcast::{Image, Volume, VoxelType};
+
+/// Marschner–Lobb with the benchmark's TF (visible only between 90 and 170 of 255).
+fn ml(n: usize, voxel_type: VoxelType) -> (Volume, TransferFunction) {
+    let volume = Phantom::MarschnerLobb.generate(n, voxel_type).unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/tf/marschner-lobb.json"
+    ))
+    .unwrap();
+    let tf = TransferFunction::from_json_str(&text, &volume.value_range()).unwrap();
+    (volume, tf)
+}
+
+fn camera(volume: &Volume, azimuth: f64, projection: Projection, size: usize) -> Camera {
+    let orbit = Orbit { azimuth, elevation: 20.0, projection, ..Orbit::default() };
+    Camera::orbit(volume.geometry(), &orbit, size, size).unwrap()
+}
+
+fn bits(image: &Image) -> Vec<[u32; 4]> {
+    image.pixels().iter().map(|p| p.to_array().map(f32::to_bits)).collect()
+}
+
+/// Renders with packets on and off; asserts the pixels are bitwise equal and returns the
+/// counts of both.
+fn same_as_scalar(
+    what: &str,
+    volume: &Volume,
+    camera: &Camera,
+    tf: &TransferFunction,
+    settings: &RenderSettings,
+) -> [RenderStats; 2] {
+    let on = RenderSettings { ray_packets: true, ..settings.clone() };
+    let off = RenderSettings { ray_packets: false, ..settings.clone() };
+    let (a, sa) = render(volume, camera, tf, &on).unwrap();
+    let (b, sb) = render(volume, camera, tf, &off).unwrap();
+    let (a, b) = (bits(&a), bits(&b));
+    let differing = a.iter().zip(&b).filter(|(p, q)| p != q).count();
+    assert_eq!(differing, 0, "{what}: {differing} pixels differ from the scalar path");
+    assert!(sa.samples > 0, "{what}: no samples");
+    assert_eq!(sa.rays, sb.rays, "{what}: rays");
+    [sa, sb]
+}
+
+fn shaded() -> Option<BlinnPhong> {
+    Some(BlinnPhong::default())
+}
+
+#[test]
+fn packets_match_the_scalar_path_bitwise() {
+    if !ray_packets_available() {
+        println!("notice: this CPU has no AVX2; ray packets fall back to the scalar path");
+    }
+    let (volume, tf) = ml(48, VoxelType::U8);
+    let plain = RenderSettings::default();
+    let cases: Vec<(&str, RenderSettings, Projection)> = vec![
+        ("unshaded", plain.clone(), Projection::Orthographic),
+        ("shaded", RenderSettings { shading: shaded(), ..plain.clone() }, Projection::Orthographic),
+        (
+            "shaded, perspective",
+            RenderSettings { shading: shaded(), ..plain.clone() },
+            Projection::Perspective,
+        ),
+        (
+            "jitter, no skipping",
+            RenderSettings { jitter: true, empty_space_skipping: false, ..plain.clone() },
+            Projection::Orthographic,
+        ),
+        (
+            "early termination 0.3, step 0.37",
+            RenderSettings { early_ray_termination: 0.3, step: 0.37, ..plain.clone() },
+            Projection::Orthographic,
+        ),
+        (
+            "no early termination, shininess 2.5",
+            RenderSettings {
+                early_ray_termination: 1.0,
+                shading: Some(BlinnPhong { shininess: 2.5, ..BlinnPhong::default() }),
+                ..plain.clone()
+            },
+            Projection::Orthographic,
+        ),
+        (
+            "crop box and clip plane",
+            RenderSettings {
+                shading: shaded(),
+                clip: Clip {
+                    crop: Some(CropBox { lo: [3.0, 0.0, 5.5], hi: [40.0, 47.0, 44.0] }),
+                    planes: vec![Plane { point: DVec3::ZERO, normal: DVec3::new(1.0, -0.5, 0.25) }],
+                },
+                ..plain.clone()
+            },
+            Projection::Perspective,
+        ),
+    ];
+    for (what, settings, projection) in &cases {
+        for azimuth in [30.0, 137.0] {
+            let cam = camera(&volume, azimuth, *projection, 61);
+            same_as_scalar(&format!("{what}, azimuth {azimuth}"), &volume, &cam, &tf, settings);
+        }
+    }
+}
+
+#[test]
+fn packets_match_on_u16_and_on_rotated_anisotropic_grids() {
+    // u16 voxels: the kernel's other gather (ML over 0 … 65535, the benchmark's TF scaled).
+    let (volume, _) = ml(40, VoxelType::U16);
+    let tf = TransferFunction::from_json_str(
+        r#"{"color": [[0, 0, 0, 0], [23130, 0.2, 0.3, 0.9], [32896, 1, 0.6, 0.2], [43690, 1, 1, 1], [65535, 1, 1, 1]],
+            "opacity": [[0, 0], [23130, 0], [32896, 0.08], [43690, 0], [65535, 0]]}"#,
+        &volume.value_range(),
+    )
+    .unwrap();
+    let cam = camera(&volume, 60.0, Projection::Orthographic, 57);
+    for shading in [None, shaded()] {
+        let s = RenderSettings { shading, ..RenderSettings::default() };
+        same_as_scalar("u16", &volume, &cam, &tf, &s);
+    }
+    // A rotated grid with unequal spacing, small on one axis (the border gradient lanes).
+    let (c, s) = (0.6f64, 0.8f64);
+    let geometry = Geometry::with_spacing([23, 17, 5], [1.0, 0.5, 2.0])
+        .unwrap()
+        .with_direction([[c, -s, 0.0], [s * 0.8, c * 0.8, 0.6], [-s * 0.6, -c * 0.6, 0.8]])
+        .unwrap();
+    for voxel_type in [VoxelType::U8, VoxelType::U16] {
+        let volume = Volume::from_fn(geometry.clone(), voxel_type, |i, j, k| {
+            let (x, y, z) = (i as f32 - 11.0, j as f32 * 0.5 - 4.0, k as f32 * 2.0 - 4.0);
+            (255.0 - 9.0 * (x * x + y * y + z * z).sqrt()).clamp(0.0, 255.0)
+        });
+        let tf = TransferFunction::from_json_str(
+            r#"{"color": [[0, 0.1, 0.2, 0.9], [200, 1, 0.8, 0.3]], "opacity": [[0, 0], [120, 0], [200, 0.4], [255, 0.9]]}"#,
+            &volume.value_range(),
+        )
+        .unwrap();
+        for projection in [Projection::Orthographic, Projection::Perspective] {
+            let cam = camera(&volume, 75.0, projection, 45);
+            let s = RenderSettings { shading: shaded(), step: 0.3, ..RenderSettings::default() };
+            same_as_scalar(
+                &format!("rotated {voxel_type:?} {projection:?}"),
+                &volume,
+                &cam,
+                &tf,
+                &s,
+            );
+        }
+    }
+}
+
+#[test]
+fn packets_match_every_progressive_level_and_thread_count() {
+    let (volume, tf) = ml(40, VoxelType::U8);
+    let cam = camera(&volume, 30.0, Projection::Orthographic, 50);
+    let settings = RenderSettings { shading: shaded(), ..RenderSettings::default() };
+    let progressive = |s: &RenderSettings| {
+        let mut levels = Vec::new();
+        let (image, _) = render_progressive(&volume, &cam, &tf, s, None, &[4, 2, 1], |l| {
+            levels.push(bits(l.image))
+        })
+        .unwrap();
+        (bits(&image), levels)
+    };
+    let on = progressive(&RenderSettings { ray_packets: true, ..settings.clone() });
+    let off = progressive(&RenderSettings { ray_packets: false, ..settings.clone() });
+    assert!(on == off, "progressive levels differ between packets and the scalar path");
+    let (full, _) = render(&volume, &cam, &tf, &settings).unwrap();
+    assert!(on.0 == bits(&full), "the last progressive level differs from a full render");
+    let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+    let one = pool(1).install(|| render(&volume, &cam, &tf, &settings).unwrap().0);
+    let three = pool(3).install(|| render(&volume, &cam, &tf, &settings).unwrap().0);
+    assert!(bits(&one) == bits(&three), "packets differ between 1 and 3 threads");
+}
+
+#[test]
+fn packet_skipping_counts_add_up_and_save_samples() {
+    let (volume, tf) = ml(64, VoxelType::U8);
+    let cam = camera(&volume, 30.0, Projection::Orthographic, 64);
+    let s = RenderSettings { early_ray_termination: 1.0, ..RenderSettings::default() };
+    let [on, off] = same_as_scalar("skipping", &volume, &cam, &tf, &s);
+    let plain = RenderSettings { empty_space_skipping: false, ..s.clone() };
+    let [all, _] = same_as_scalar("no skipping", &volume, &cam, &tf, &plain);
+    // Without termination every sample position is either taken or skipped.
+    assert_eq!(on.samples + on.skipped, all.samples, "packets: taken + skipped");
+    assert_eq!(off.samples + off.skipped, all.samples, "scalar: taken + skipped");
+    // A packet samples all its lanes while one of them sees its block, so it takes a few
+    // more samples than single rays; it must still skip most of what they skip.
+    println!("skipped: packets {} scalar {} of {}", on.skipped, off.skipped, all.samples);
+    assert!(on.skipped as f64 >= 0.8 * off.skipped as f64 && on.skipped > 0);
+}
+
+#[test]
+fn ordered_mip_and_minip_equal_the_plain_walk_with_fewer_samples() {
+    let (volume, _) = ml(64, VoxelType::U8);
+    let grey = TransferFunction::from_json_str(
+        r#"{"color": [[0, 0, 0, 0], [255, 1, 1, 1]], "opacity": [[0, 1]]}"#,
+        &volume.value_range(),
+    )
+    .unwrap();
+    for mode in [Mode::Mip, Mode::Minip] {
+        for projection in [Projection::Orthographic, Projection::Perspective] {
+            let cam = camera(&volume, 30.0, projection, 64);
+            let ordered = RenderSettings { mode, ..RenderSettings::default() };
+            let plain = RenderSettings { empty_space_skipping: false, ..ordered.clone() };
+            let (a, sa) = render(&volume, &cam, &grey, &ordered).unwrap();
+            let (b, sb) = render(&volume, &cam, &grey, &plain).unwrap();
+            assert!(bits(&a) == bits(&b), "{mode:?} {projection:?}: ordered walk differs");
+            assert_eq!(sa.samples + sa.skipped, sb.samples, "{mode:?}: taken + skipped");
+            println!("{mode:?} {projection:?}: {} of {} samples taken", sa.samples, sb.samples);
+            assert!(sa.samples * 2 < sb.samples, "{mode:?}: the ordered walk saves little");
+        }
+    }
+}
