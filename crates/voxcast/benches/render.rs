@@ -41,8 +41,9 @@ fn ml_tf(range: &voxcast::volume::ValueRange) -> TransferFunction {
 }
 
 /// The acceleration matrix on a fixed volume and view: traversal × empty-space skipping ×
-/// early ray termination × mode. Names read `mode/traversal/skip-on|off/ert-on|off`;
-/// throughput is rays (pixels) per second.
+/// early ray termination × mode, and for uniform DVR ray packets on or off. Names read
+/// `mode/traversal/skip-on|off/ert-on|off[/packets-on|off]`; throughput is rays (pixels)
+/// per second.
 fn frames(c: &mut Criterion) {
     let volume = Phantom::MarschnerLobb.generate(128, VoxelType::U8).unwrap();
     let orbit = Orbit { azimuth: 30.0, elevation: 20.0, ..Orbit::default() };
@@ -71,22 +72,34 @@ fn frames(c: &mut Criterion) {
                     if (skip && traversal != Traversal::Uniform) || (!ert && mode == Mode::Mip) {
                         continue;
                     }
-                    let settings = RenderSettings {
-                        mode,
-                        shading,
-                        traversal,
-                        empty_space_skipping: skip,
-                        early_ray_termination: if ert { 0.99 } else { 1.0 },
-                        ..RenderSettings::default()
-                    };
-                    let id = format!(
-                        "{name}/{traversal_name}/skip-{}/ert-{}",
-                        if skip { "on" } else { "off" },
-                        if ert { "on" } else { "off" }
-                    );
-                    group.bench_with_input(BenchmarkId::from_parameter(id), &settings, |b, s| {
-                        b.iter(|| render(&volume, &camera, tf, s).unwrap())
-                    });
+                    // Ray packets apply to uniform DVR.
+                    let packet_axis = traversal == Traversal::Uniform && mode == Mode::Dvr;
+                    let packets: &[bool] = if packet_axis { &[true, false] } else { &[false] };
+                    for &ray_packets in packets {
+                        let settings = RenderSettings {
+                            mode,
+                            shading,
+                            traversal,
+                            empty_space_skipping: skip,
+                            early_ray_termination: if ert { 0.99 } else { 1.0 },
+                            ray_packets,
+                            ..RenderSettings::default()
+                        };
+                        let on_off = |b: bool| if b { "on" } else { "off" };
+                        let mut id = format!(
+                            "{name}/{traversal_name}/skip-{}/ert-{}",
+                            on_off(skip),
+                            on_off(ert)
+                        );
+                        if packet_axis {
+                            id += &format!("/packets-{}", on_off(ray_packets));
+                        }
+                        group.bench_with_input(
+                            BenchmarkId::from_parameter(id),
+                            &settings,
+                            |b, s| b.iter(|| render(&volume, &camera, tf, s).unwrap()),
+                        );
+                    }
                 }
             }
         }

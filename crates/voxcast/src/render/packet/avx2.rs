@@ -184,6 +184,8 @@ struct Rays {
     start: [F; 3],
     step: [F; 3],
     light: [F; 3],
+    /// `1 / |step|` per axis, for the block runs.
+    inverse: [F; 3],
     count: I,
 }
 
@@ -196,9 +198,11 @@ unsafe fn trace_lanes<L: Lanes>(
     lanes: &[LaneIn; LANES],
 ) -> [LaneOut; LANES] {
     let column = |f: &dyn Fn(&LaneIn) -> f32| load(&std::array::from_fn(|l| f(&lanes[l])));
+    let step = [column(&|l| l.step.x), column(&|l| l.step.y), column(&|l| l.step.z)];
     let rays = Rays {
         start: [column(&|l| l.start.x), column(&|l| l.start.y), column(&|l| l.start.z)],
-        step: [column(&|l| l.step.x), column(&|l| l.step.y), column(&|l| l.step.z)],
+        inverse: step.map(|d| _mm256_div_ps(splat(1.0), _mm256_andnot_ps(splat(-0.0), d))),
+        step,
         light: [column(&|l| l.light.x), column(&|l| l.light.y), column(&|l| l.light.z)],
         // SAFETY: the array holds exactly eight i32.
         count: unsafe {
@@ -301,7 +305,9 @@ fn block_runs(grid: &super::SkipLanes, rays: &Rays, s: u32) -> (I, I) {
     // SAFETY: each block coordinate is clamped to 0 ..= dims − 1, so the index is inside the
     // table of dims[0]·dims[1]·dims[2] entries.
     let seen = unsafe { _mm256_i32gather_epi32::<4>(grid.visible.as_ptr(), index) };
-    // The samples that stay a thousandth of a voxel inside the exit face, per axis.
+    // The samples that stay a thousandth of a voxel inside the exit face, per axis. (Times
+    // the reciprocal rather than over |d|: the two differ by a rounding, some 10⁻⁶ voxel at
+    // most over a block, far inside the thousandth kept from the face.)
     let mut k = splat(f32::INFINITY);
     for a in 0..3 {
         let d = rays.step[a];
@@ -310,7 +316,7 @@ fn block_runs(grid: &super::SkipLanes, rays: &Rays, s: u32) -> (I, I) {
         let ahead = _mm256_sub_ps(_mm256_add_ps(lo, splat(MACROCELL as f32)), p[a]);
         let behind = _mm256_sub_ps(p[a], lo);
         let dist = _mm256_blendv_ps(behind, ahead, _mm256_cmp_ps::<_CMP_GT_OQ>(d, zero));
-        let ka = _mm256_div_ps(_mm256_sub_ps(dist, splat(1e-3)), ad);
+        let ka = _mm256_mul_ps(_mm256_sub_ps(dist, splat(1e-3)), rays.inverse[a]);
         let moving = _mm256_cmp_ps::<_CMP_GE_OQ>(ad, splat(1e-12));
         k = _mm256_min_ps(k, _mm256_blendv_ps(splat(f32::INFINITY), ka, moving));
     }
