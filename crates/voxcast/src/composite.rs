@@ -161,9 +161,10 @@ pub trait Reducer {
         let _ = range;
         false
     }
-    /// True when the result does not depend on the order of the samples, so that a ray may
-    /// visit its blocks in any order ([`Reducer::priority`]'s).
-    const ORDER_FREE: bool = false;
+    /// `Some` for the reducers that keep an extreme of the values (MIP, MinIP): their result
+    /// does not depend on the order of the samples, so a ray may visit its blocks in any
+    /// order ([`Reducer::priority`]'s) and reduce a run of samples at once.
+    const EXTREME: Option<Extreme> = None;
     /// For order-free reducers: blocks of a smaller key may change the result more and are
     /// visited first (MIP: the highest maximum first), so that the others can be skipped.
     #[inline(always)]
@@ -171,6 +172,15 @@ pub trait Reducer {
         let _ = range;
         0.0
     }
+}
+
+/// Which extreme of the values an order-free reducer keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Extreme {
+    /// The largest (MIP).
+    Max,
+    /// The smallest (MinIP).
+    Min,
 }
 
 /// Maximum intensity projection.
@@ -215,7 +225,7 @@ impl Reducer for Maximum {
     fn can_skip(&self, range: [f32; 2]) -> bool {
         range[1] <= self.0
     }
-    const ORDER_FREE: bool = true;
+    const EXTREME: Option<Extreme> = Some(Extreme::Max);
     #[inline(always)]
     fn priority(range: [f32; 2]) -> f32 {
         -range[1]
@@ -238,7 +248,7 @@ impl Reducer for Minimum {
     fn can_skip(&self, range: [f32; 2]) -> bool {
         range[0] >= self.0
     }
-    const ORDER_FREE: bool = true;
+    const EXTREME: Option<Extreme> = Some(Extreme::Min);
     #[inline(always)]
     fn priority(range: [f32; 2]) -> f32 {
         range[0]

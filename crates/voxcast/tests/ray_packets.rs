@@ -204,23 +204,34 @@ fn packet_skipping_counts_add_up_and_save_samples() {
 
 #[test]
 fn ordered_mip_and_minip_equal_the_plain_walk_with_fewer_samples() {
-    let (volume, _) = ml(64, VoxelType::U8);
-    let grey = TransferFunction::from_json_str(
-        r#"{"color": [[0, 0, 0, 0], [255, 1, 1, 1]], "opacity": [[0, 1]]}"#,
-        &volume.value_range(),
-    )
-    .unwrap();
-    for mode in [Mode::Mip, Mode::Minip] {
-        for projection in [Projection::Orthographic, Projection::Perspective] {
-            let cam = camera(&volume, 30.0, projection, 64);
-            let ordered = RenderSettings { mode, ..RenderSettings::default() };
-            let plain = RenderSettings { empty_space_skipping: false, ..ordered.clone() };
-            let (a, sa) = render(&volume, &cam, &grey, &ordered).unwrap();
-            let (b, sb) = render(&volume, &cam, &grey, &plain).unwrap();
-            assert!(bits(&a) == bits(&b), "{mode:?} {projection:?}: ordered walk differs");
-            assert_eq!(sa.samples + sa.skipped, sb.samples, "{mode:?}: taken + skipped");
-            println!("{mode:?} {projection:?}: {} of {} samples taken", sa.samples, sb.samples);
-            assert!(sa.samples * 2 < sb.samples, "{mode:?}: the ordered walk saves little");
+    // Runs reduced in SIMD lanes (u8, u16) and one sample at a time (packets off, f32).
+    let cases = [
+        (VoxelType::U8, true),
+        (VoxelType::U16, true),
+        (VoxelType::U8, false),
+        (VoxelType::F32, true),
+    ];
+    for (voxel_type, ray_packets) in cases {
+        let (volume, _) = ml(48, voxel_type);
+        let range = volume.value_range();
+        let grey = TransferFunction::grey_ramp(range.min, range.max);
+        for mode in [Mode::Mip, Mode::Minip] {
+            for projection in [Projection::Orthographic, Projection::Perspective] {
+                let what = format!("{voxel_type:?} packets {ray_packets} {mode:?} {projection:?}");
+                let cam = camera(&volume, 30.0, projection, 64);
+                let ordered = RenderSettings { mode, ray_packets, ..RenderSettings::default() };
+                let plain = RenderSettings {
+                    empty_space_skipping: false,
+                    ray_packets: false,
+                    ..ordered.clone()
+                };
+                let (a, sa) = render(&volume, &cam, &grey, &ordered).unwrap();
+                let (b, sb) = render(&volume, &cam, &grey, &plain).unwrap();
+                assert!(bits(&a) == bits(&b), "{what}: ordered walk differs");
+                assert_eq!(sa.samples + sa.skipped, sb.samples, "{what}: taken + skipped");
+                println!("{what}: {} of {} samples taken", sa.samples, sb.samples);
+                assert!(sa.samples * 2 < sb.samples, "{what}: the ordered walk saves little");
+            }
         }
     }
 }

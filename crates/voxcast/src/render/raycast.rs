@@ -23,7 +23,9 @@ use crate::classify::lut::TransferLut;
 use crate::classify::preintegrated::PreintegratedLut;
 use crate::classify::tf2d::TransferLut2d;
 use crate::classify::TransferFunction;
-use crate::composite::{BackToFront, FrontToBack, LocalMaximum, Maximum, Mean, Minimum, Reducer};
+use crate::composite::{
+    BackToFront, Extreme, FrontToBack, LocalMaximum, Maximum, Mean, Minimum, Reducer,
+};
 use crate::image::Image;
 use crate::sample::{Filter, Nearest, Sampler, Trilinear, VoxelGrid};
 use crate::volume::{Geometry, Macrocells, Volume, Voxel, MACROCELL};
@@ -214,10 +216,13 @@ impl Frame<'_> {
         // The reducers that can skip judge blocks by their range alone.
         let skips = matches!(self.settings.mode, Mode::Mip | Mode::Minip);
         let skip = if skips { self.skip_grid(false, |_| true) } else { None };
-        if let (true, Traversal::Uniform, Some(grid)) =
-            (R::ORDER_FREE, self.settings.traversal, skip.as_ref())
+        if let (Some(extreme), Traversal::Uniform, Some(grid)) =
+            (R::EXTREME, self.settings.traversal, skip.as_ref())
         {
-            return self.march(|ray, jitter| self.trace_ordered(sampler, &p, ray, jitter, grid));
+            let lanes = super::packet::RunExtremum::for_frame(self);
+            let ordered = Ordered { grid, lanes: lanes.as_ref(), extreme };
+            return self
+                .march(|ray, jitter| self.trace_ordered(sampler, &p, ray, jitter, &ordered));
         }
         self.run(sampler, &p, false, skip.as_ref())
     }
@@ -233,8 +238,9 @@ impl Frame<'_> {
         integrator: &Projection<'_, R>,
         ray: Ray,
         jitter: f64,
-        grid: &SkipGrid<'_>,
+        ordered: &Ordered<'_>,
     ) -> Traced {
+        let grid = ordered.grid;
         let segment = self.space.clip_offset(&ray, jitter);
         let step = segment.map_or(Vec3::ZERO, |s| s.step);
         let mut state = integrator.begin(RayContext { light: -ray.dir.as_vec3(), step });
@@ -279,9 +285,14 @@ impl Frame<'_> {
             let Some(b) = best else { break };
             let (_, first, length, _) = runs.swap_remove(b);
             traced.samples += u64::from(length);
-            for s in first..first + length {
-                // Order-free reducers never stop a ray early.
-                let _ = integrator.sample(&mut state, sampler, at(s));
+            // Order-free reducers never stop a ray early.
+            if let Some(lanes) = ordered.lanes {
+                let max = ordered.extreme == Extreme::Max;
+                let _ = state.add(lanes.extremum(segment.start, segment.step, first, length, max));
+            } else {
+                for s in first..first + length {
+                    let _ = integrator.sample(&mut state, sampler, at(s));
+                }
             }
         }
         traced.pixel = integrator.finish(state);
@@ -585,6 +596,14 @@ impl Frame<'_> {
         let value = hit.map(|t| sampler.value((o + t * dir).as_vec3()));
         show_value(self.lut, value, background)
     }
+}
+
+/// What the ordered walk of MIP and MinIP needs besides the ray.
+struct Ordered<'a> {
+    grid: &'a SkipGrid<'a>,
+    /// Runs reduced eight samples at a time, where the CPU and the voxels allow.
+    lanes: Option<&'a super::packet::RunExtremum<'a>>,
+    extreme: Extreme,
 }
 
 /// A per-pixel fraction in [0, 1) from a hash of the pixel (SplitMix64), so jittered images

@@ -20,7 +20,7 @@ use std::arch::x86_64::*;
 
 use glam::Vec3;
 
-use super::{Kernel, LaneIn, LaneOut, LANES};
+use super::{GridLanes, Kernel, LaneIn, LaneOut, LANES};
 use crate::volume::MACROCELL;
 
 /// A vector of eight f32.
@@ -346,27 +346,9 @@ unsafe fn sample<L: Lanes>(
     let t = splat(s as f32);
     let p = [0, 1, 2].map(|a| _mm256_add_ps(rays.start[a], _mm256_mul_ps(rays.step[a], t)));
 
-    // The value: Trilinear::value, lane by lane.
     let zero = _mm256_setzero_ps();
-    let x = [0, 1, 2].map(|a| _mm256_min_ps(_mm256_max_ps(p[a], zero), splat(g.hi[a])));
-    let cell = [0, 1, 2]
-        .map(|a| _mm256_min_epi32(_mm256_cvttps_epi32(x[a]), _mm256_set1_epi32(g.cell_hi[a])));
-    let f = [0, 1, 2].map(|a| _mm256_sub_ps(x[a], _mm256_cvtepi32_ps(cell[a])));
-    let (sy, sz) = (_mm256_set1_epi32(g.rows[1]), _mm256_set1_epi32(g.rows[2]));
-    let base = _mm256_add_epi32(
-        _mm256_add_epi32(cell[0], _mm256_mullo_epi32(sy, cell[1])),
-        _mm256_mullo_epi32(sz, cell[2]),
-    );
-    // SAFETY: the cell's lower corner is clamped to the grid with one voxel to spare on
-    // every axis, so rows base … base + sy + sz and their x-neighbour are inside; only the
-    // first row can start below 2.
-    let (c000, c001) = unsafe { L::pair(data, base, true) };
-    let (c010, c011) = unsafe { L::pair(data, _mm256_add_epi32(base, sy), false) };
-    let (c100, c101) = unsafe { L::pair(data, _mm256_add_epi32(base, sz), false) };
-    let (c110, c111) =
-        unsafe { L::pair(data, _mm256_add_epi32(_mm256_add_epi32(base, sz), sy), false) };
-    let value =
-        blend([[[c000, c001], [c010, c011]], [[c100, c101], [c110, c111]]], f[0], f[1], f[2]);
+    // SAFETY: AVX2 present; `data` as for trace_lanes.
+    let value = unsafe { trilinear::<L>(g, data, &p) };
 
     // Classification: TransferLut::lookup.
     let lut = &kernel.lut;
@@ -374,6 +356,16 @@ unsafe fn sample<L: Lanes>(
         _mm256_max_ps(_mm256_mul_ps(_mm256_sub_ps(value, splat(lut.lo)), splat(lut.scale)), zero),
         splat(lut.top),
     );
+    // Lanes whose two table entries are both outside the visible ones have opacity exactly
+    // 0; when no lane is left, the table is not read.
+    let outside = _mm256_or_ps(
+        _mm256_cmp_ps::<_CMP_LT_OQ>(xl, splat(lut.visible_entries[0])),
+        _mm256_cmp_ps::<_CMP_GE_OQ>(xl, splat(lut.visible_entries[1])),
+    );
+    let candidates = _mm256_andnot_si256(_mm256_castps_si256(outside), active);
+    if _mm256_testz_si256(candidates, candidates) == 1 {
+        return;
+    }
     let entry = _mm256_cvttps_epi32(xl);
     let frac = _mm256_sub_ps(xl, _mm256_cvtepi32_ps(entry));
     let channel = |c: usize| {
@@ -441,6 +433,96 @@ unsafe fn sample<L: Lanes>(
         *acc = _mm256_add_ps(*acc, _mm256_mul_ps(w, c));
     }
     *alpha = _mm256_add_ps(*alpha, w);
+}
+
+/// Trilinear::value lane by lane at `p`.
+///
+/// # Safety
+/// AVX2 present; `data` points to the grid's voxels, of type `L`.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn trilinear<L: Lanes>(g: &GridLanes, data: *const u8, p: &[F; 3]) -> F {
+    let zero = _mm256_setzero_ps();
+    let x = [0, 1, 2].map(|a| _mm256_min_ps(_mm256_max_ps(p[a], zero), splat(g.hi[a])));
+    let cell = [0, 1, 2]
+        .map(|a| _mm256_min_epi32(_mm256_cvttps_epi32(x[a]), _mm256_set1_epi32(g.cell_hi[a])));
+    let f = [0, 1, 2].map(|a| _mm256_sub_ps(x[a], _mm256_cvtepi32_ps(cell[a])));
+    let (sy, sz) = (_mm256_set1_epi32(g.rows[1]), _mm256_set1_epi32(g.rows[2]));
+    let base = _mm256_add_epi32(
+        _mm256_add_epi32(cell[0], _mm256_mullo_epi32(sy, cell[1])),
+        _mm256_mullo_epi32(sz, cell[2]),
+    );
+    // SAFETY: the cell's lower corner is clamped to the grid with one voxel to spare on
+    // every axis, so rows base … base + sy + sz and their x-neighbour are inside; only the
+    // first row can start below 2.
+    let (c000, c001) = unsafe { L::pair(data, base, true) };
+    let (c010, c011) = unsafe { L::pair(data, _mm256_add_epi32(base, sy), false) };
+    let (c100, c101) = unsafe { L::pair(data, _mm256_add_epi32(base, sz), false) };
+    let (c110, c111) =
+        unsafe { L::pair(data, _mm256_add_epi32(_mm256_add_epi32(base, sz), sy), false) };
+    blend([[[c000, c001], [c010, c011]], [[c100, c101], [c110, c111]]], f[0], f[1], f[2])
+}
+
+/// The largest (`max`) or smallest value of the trilinear samples `start + step·s` for
+/// `s` in `first .. first + count` (`count ≥ 1`), eight at a time; each sample is bitwise
+/// the scalar path's, and the extreme of a set does not depend on the order.
+pub(super) fn run_extremum(
+    runs: &super::RunExtremum<'_>,
+    start: Vec3,
+    step: Vec3,
+    first: u32,
+    count: u32,
+    max: bool,
+) -> f32 {
+    assert!(super::available() && count >= 1, "the AVX2 kernel needs AVX2");
+    // SAFETY: AVX2 is present (asserted); the voxel slice matches the grid.
+    unsafe {
+        match runs.voxels {
+            super::Voxels::U8(d) => {
+                extremum::<U8>(&runs.grid, d.as_ptr(), start, step, first, count, max)
+            }
+            super::Voxels::U16(d) => {
+                extremum::<U16>(&runs.grid, d.as_ptr().cast(), start, step, first, count, max)
+            }
+        }
+    }
+}
+
+/// # Safety
+/// AVX2 present; `data` points to the grid's voxels, of type `L`.
+#[target_feature(enable = "avx2")]
+unsafe fn extremum<L: Lanes>(
+    g: &GridLanes,
+    data: *const u8,
+    start: Vec3,
+    step: Vec3,
+    first: u32,
+    count: u32,
+    max: bool,
+) -> f32 {
+    let last = first + count - 1;
+    let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let mut best = splat(if max { f32::NEG_INFINITY } else { f32::INFINITY });
+    let mut s = first;
+    while s <= last {
+        // Lanes past the run repeat its last sample (the extreme is unchanged).
+        let index = _mm256_min_epi32(
+            _mm256_add_epi32(_mm256_set1_epi32(s as i32), lanes),
+            _mm256_set1_epi32(last as i32),
+        );
+        let t = _mm256_cvtepi32_ps(index);
+        let p = [0, 1, 2].map(|a| _mm256_add_ps(splat(start[a]), _mm256_mul_ps(splat(step[a]), t)));
+        // SAFETY: as the contract says.
+        let v = unsafe { trilinear::<L>(g, data, &p) };
+        best = if max { _mm256_max_ps(best, v) } else { _mm256_min_ps(best, v) };
+        s += LANES as u32;
+    }
+    let values = store(best);
+    if max {
+        values.iter().copied().fold(f32::NEG_INFINITY, f32::max)
+    } else {
+        values.iter().copied().fold(f32::INFINITY, f32::min)
+    }
 }
 
 /// `x^n` lane by lane as `shade`'s `power` computes it: repeated squaring for a whole `n`

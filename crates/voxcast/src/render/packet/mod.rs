@@ -67,6 +67,9 @@ pub(crate) struct LutLanes {
     pub scale: f32,
     pub top: f32,
     pub channels: [Vec<f32>; 4],
+    /// `[e0 − 1, e1 + 1]` for the first and last entries e0, e1 of non-zero opacity: a value
+    /// whose table position lies outside looks up two zero entries (opacity exactly 0).
+    pub visible_entries: [f32; 2],
 }
 
 impl LutLanes {
@@ -77,7 +80,14 @@ impl LutLanes {
             ch.push(entries[entries.len() - 1][c]);
             ch
         });
-        LutLanes { lo, scale, top, channels }
+        let first = entries.iter().position(|e| e.w > 0.0);
+        let last = entries.iter().rposition(|e| e.w > 0.0);
+        let visible_entries = match (first, last) {
+            (Some(a), Some(b)) => [a as f32 - 1.0, b as f32 + 1.0],
+            // No visible entry: every position is outside.
+            _ => [f32::INFINITY, f32::NEG_INFINITY],
+        };
+        LutLanes { lo, scale, top, channels, visible_entries }
     }
 }
 
@@ -108,6 +118,69 @@ impl SkipLanes {
             dims: dims.map(|n| n as i32),
             hi,
             cell_hi: cell_hi.map(|n| n as i32),
+        }
+    }
+}
+
+impl GridLanes {
+    fn of<T: crate::volume::Voxel>(grid: &VoxelGrid<'_, T>) -> Self {
+        GridLanes {
+            hi: grid.hi,
+            cell_hi: grid.cell_hi,
+            rows: [1, grid.rows[1] as i32, grid.rows[2] as i32],
+            inv_two_spacing: grid.inv_two_spacing,
+        }
+    }
+}
+
+/// The ordered MIP/MinIP walk's runs reduced eight samples at a time (trilinear u8 or u16
+/// voxels, AVX2).
+pub(crate) struct RunExtremum<'a> {
+    pub voxels: Voxels<'a>,
+    pub grid: GridLanes,
+}
+
+impl<'a> RunExtremum<'a> {
+    /// For `frame` when its settings, voxels and the CPU allow.
+    pub(super) fn for_frame(frame: &Frame<'a>) -> Option<Self> {
+        let s = frame.settings;
+        let v = frame.volume;
+        let usable = s.ray_packets
+            && s.filter == Filter::Trilinear
+            && v.dims().iter().all(|&n| n >= 2)
+            && v.geometry().voxel_count() <= i32::MAX as usize
+            && segments_fit(frame)
+            && available();
+        if !usable {
+            return None;
+        }
+        let geometry = v.geometry();
+        let (voxels, grid) = match v.data() {
+            VoxelData::U8(d) => (Voxels::U8(d), GridLanes::of(&VoxelGrid::new(d, geometry))),
+            VoxelData::U16(d) => (Voxels::U16(d), GridLanes::of(&VoxelGrid::new(d, geometry))),
+            _ => return None,
+        };
+        Some(RunExtremum { voxels, grid })
+    }
+
+    /// The largest (`max`) or smallest value of the samples `start + step·s`,
+    /// `s ∈ first .. first + count`: bitwise the extreme of the scalar samples.
+    pub(super) fn extremum(
+        &self,
+        start: Vec3,
+        step: Vec3,
+        first: u32,
+        count: u32,
+        max: bool,
+    ) -> f32 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            avx2::run_extremum(self, start, step, first, count, max)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = (start, step, first, count, max);
+            unreachable!("only built where the CPU has AVX2")
         }
     }
 }
@@ -202,12 +275,7 @@ fn render_typed<T: crate::volume::Voxel>(
     let settings = frame.settings;
     let kernel = Kernel {
         voxels,
-        grid: GridLanes {
-            hi: grid.hi,
-            cell_hi: grid.cell_hi,
-            rows: [1, grid.rows[1] as i32, grid.rows[2] as i32],
-            inv_two_spacing: grid.inv_two_spacing,
-        },
+        grid: GridLanes::of(&grid),
         lut: LutLanes::new(lut),
         skip: frame
             .skip_grid(false, |r| lut.any_visible(r[0], r[1], 0))
