@@ -255,14 +255,32 @@ unsafe fn trace_lanes<L: Lanes>(
                 continue;
             }
         }
-        // SAFETY: AVX2 present and `data` as the contract says.
-        unsafe { sample::<L>(kernel, data, &rays, s, running, &mut color, &mut alpha) };
-        taken = _mm256_sub_epi32(taken, running);
-        done = _mm256_or_si256(
-            done,
-            _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GE_OQ>(alpha, splat(kernel.threshold))),
-        );
-        s += 1;
+        // Several samples at once where the later ones need no block decision: all the
+        // values are read before any is composited, so their gathers overlap. (Each later
+        // sample runs with the lanes still running after the one before, as one step at a
+        // time would.)
+        let fits = |n: u32| {
+            s + n <= max_count
+                && match &kernel.skip {
+                    None => true,
+                    Some(_) => {
+                        let last = _mm256_set1_epi32((s + n) as i32);
+                        let stale = _mm256_and_si256(running, _mm256_cmpgt_epi32(last, next));
+                        _mm256_testz_si256(stale, stale) == 1
+                    }
+                }
+        };
+        let mut state = Steps { color, alpha, taken, done };
+        // SAFETY (each): AVX2 present and `data` as the contract says.
+        let n = if fits(4) {
+            unsafe { steps::<L, 4>(kernel, data, &rays, s, running, &mut state) }
+        } else if fits(2) {
+            unsafe { steps::<L, 2>(kernel, data, &rays, s, running, &mut state) }
+        } else {
+            unsafe { steps::<L, 1>(kernel, data, &rays, s, running, &mut state) }
+        };
+        (color, alpha, taken, done) = (state.color, state.alpha, state.taken, state.done);
+        s += n;
     }
 
     let (r, g, b, a) = (store(color[0]), store(color[1]), store(color[2]), store(alpha));
@@ -327,28 +345,76 @@ fn block_runs(grid: &super::SkipLanes, rays: &Rays, s: u32) -> (I, I) {
     (run, seen)
 }
 
-/// One sample of every `active` lane at index `s`: classify, shade, composite.
+/// What the samples of a packet accumulate.
+struct Steps {
+    color: [F; 3],
+    alpha: F,
+    taken: I,
+    done: I,
+}
+
+/// `N` consecutive samples from index `s` of the `running` lanes: the values first, then
+/// each composited in order. Returns `N`.
 ///
 /// # Safety
 /// AVX2 present; `data` as for [`trace_lanes`].
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn sample<L: Lanes>(
+unsafe fn steps<L: Lanes, const N: usize>(
     kernel: &Kernel<'_>,
     data: *const u8,
     rays: &Rays,
     s: u32,
+    running: I,
+    st: &mut Steps,
+) -> u32 {
+    let p: [[F; 3]; N] = std::array::from_fn(|k| position(rays, s + k as u32));
+    // SAFETY: AVX2 present; `data` as the contract says.
+    let v: [F; N] = std::array::from_fn(|k| unsafe { trilinear::<L>(&kernel.grid, data, &p[k]) });
+    let threshold = splat(kernel.threshold);
+    let mut running = running;
+    for k in 0..N {
+        if k > 0 {
+            let here = _mm256_set1_epi32((s + k as u32) as i32);
+            running = _mm256_andnot_si256(st.done, _mm256_cmpgt_epi32(rays.count, here));
+        }
+        // SAFETY: as above.
+        unsafe {
+            composite::<L>(kernel, data, rays, &p[k], v[k], running, &mut st.color, &mut st.alpha)
+        };
+        st.taken = _mm256_sub_epi32(st.taken, running);
+        let full = _mm256_cmp_ps::<_CMP_GE_OQ>(st.alpha, threshold);
+        st.done = _mm256_or_si256(st.done, _mm256_castps_si256(full));
+    }
+    N as u32
+}
+
+/// The lanes' sample positions at index `s`: `start + step·s`.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn position(rays: &Rays, s: u32) -> [F; 3] {
+    let t = splat(s as f32);
+    [0, 1, 2].map(|a| _mm256_add_ps(rays.start[a], _mm256_mul_ps(rays.step[a], t)))
+}
+
+/// The sample of `value` at `p` for every `active` lane: classify, shade, composite.
+///
+/// # Safety
+/// AVX2 present; `data` as for [`trace_lanes`].
+#[target_feature(enable = "avx2")]
+#[inline]
+#[allow(clippy::too_many_arguments)]
+unsafe fn composite<L: Lanes>(
+    kernel: &Kernel<'_>,
+    data: *const u8,
+    rays: &Rays,
+    p: &[F; 3],
+    value: F,
     active: I,
     color: &mut [F; 3],
     alpha: &mut F,
 ) {
-    let g = &kernel.grid;
-    let t = splat(s as f32);
-    let p = [0, 1, 2].map(|a| _mm256_add_ps(rays.start[a], _mm256_mul_ps(rays.step[a], t)));
-
     let zero = _mm256_setzero_ps();
-    // SAFETY: AVX2 present; `data` as for trace_lanes.
-    let value = unsafe { trilinear::<L>(g, data, &p) };
 
     // Classification: TransferLut::lookup.
     let lut = &kernel.lut;
@@ -388,7 +454,7 @@ unsafe fn sample<L: Lanes>(
 
     if let Some(shading) = &kernel.shading {
         // SAFETY: AVX2 present; `data` as for trace_lanes.
-        let axis = unsafe { axis_gradient::<L>(kernel, data, &p, visible) };
+        let axis = unsafe { axis_gradient::<L>(kernel, data, p, visible) };
         // WorldGradient::at: the matrix's columns times the components, in glam's order.
         let m = &shading.world;
         let world = [0, 1, 2].map(|r| {
