@@ -17,24 +17,12 @@ use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
 use voxcast::{Image, Volume, VoxelType};
 
-fn max_difference(a: &Image, b: &Image) -> f32 {
-    a.pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).abs().max_element())
-        .fold(0.0, f32::max)
-}
+mod common;
+use common::max_difference;
 
 /// Marschner–Lobb 64³ u8 with the TF of the benchmark (visible only between 90 and 170).
 fn ml() -> (Volume, TransferFunction) {
-    let volume = Phantom::MarschnerLobb.generate(64, VoxelType::U8).unwrap();
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/tf/marschner-lobb.json"
-    ))
-    .unwrap();
-    let tf = TransferFunction::from_json_str(&text, &volume.value_range()).unwrap();
-    (volume, tf)
+    common::marschner_lobb(64, VoxelType::U8)
 }
 
 fn camera(volume: &Volume, projection: Projection) -> Camera {

@@ -15,26 +15,11 @@ use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
 use voxcast::{Geometry, Image, Volume, VoxelData, VoxelType};
 
+mod common;
+use common::{max_difference, rmse as rms_difference};
+
 fn settings(mode: Mode, step: f64) -> RenderSettings {
     RenderSettings { mode, step, early_ray_termination: 1.0, ..RenderSettings::default() }
-}
-
-fn max_difference(a: &Image, b: &Image) -> f32 {
-    a.pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).abs().max_element())
-        .fold(0.0, f32::max)
-}
-
-fn rms_difference(a: &Image, b: &Image) -> f64 {
-    let sum: f64 = a
-        .pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).truncate().length_squared() as f64)
-        .sum();
-    (sum / (3 * a.pixels().len()) as f64).sqrt()
 }
 
 /// A volume whose every column along z is `profile`.

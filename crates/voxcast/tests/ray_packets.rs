@@ -6,7 +6,6 @@
 use glam::DVec3;
 use voxcast::camera::{Camera, Orbit, Projection};
 use voxcast::classify::TransferFunction;
-use voxcast::phantom::Phantom;
 use voxcast::render::progressive::render_progressive;
 use voxcast::render::{
     ray_packets_available, render, Clip, CropBox, Mode, Plane, RenderSettings, RenderStats,
@@ -15,16 +14,10 @@ use voxcast::shade::BlinnPhong;
 use voxcast::volume::Geometry;
 use voxcast::{Image, Volume, VoxelType};
 
-/// Marschner–Lobb with the benchmark's TF (visible only between 90 and 170 of 255).
+mod common;
+
 fn ml(n: usize, voxel_type: VoxelType) -> (Volume, TransferFunction) {
-    let volume = Phantom::MarschnerLobb.generate(n, voxel_type).unwrap();
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/tf/marschner-lobb.json"
-    ))
-    .unwrap();
-    let tf = TransferFunction::from_json_str(&text, &volume.value_range()).unwrap();
-    (volume, tf)
+    common::marschner_lobb(n, voxel_type)
 }
 
 fn camera(volume: &Volume, azimuth: f64, projection: Projection, size: usize) -> Camera {

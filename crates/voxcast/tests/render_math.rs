@@ -10,6 +10,9 @@ use voxcast::render::{render, Mode, Order, RenderSettings};
 use voxcast::shade::BlinnPhong;
 use voxcast::{Geometry, Image, Volume, VoxelData, VoxelType};
 
+mod common;
+use common::max_difference;
+
 /// A deterministic pseudo-random u8 volume that contains 0 and 255.
 fn random_u8(dims: [usize; 3], seed: u64) -> Volume {
     let mut state = seed;
@@ -177,14 +180,6 @@ fn axis_view_dvr_is_the_closed_form_column_sum() {
             }
         }
     }
-}
-
-fn max_difference(a: &Image, b: &Image) -> f32 {
-    a.pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).abs().max_element())
-        .fold(0.0, f32::max)
 }
 
 fn mean_difference(a: &Image, b: &Image) -> f64 {

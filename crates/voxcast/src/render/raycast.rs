@@ -248,13 +248,7 @@ impl Frame<'_> {
             return Traced { pixel: integrator.finish(state), ..Traced::default() };
         };
         let at = |s: u32| segment.start + segment.step * s as f32;
-        let inverse = Vec3::from_array(segment.step.to_array().map(|d| {
-            if d.abs() < 1e-12 {
-                f32::INFINITY
-            } else {
-                1.0 / d.abs()
-            }
-        }));
+        let inverse = segment.step.abs().recip();
         // The runs of samples that certainly stay in one block: (key, first, length, range).
         let mut runs = Vec::with_capacity(64);
         let mut s = 0;
@@ -287,8 +281,9 @@ impl Frame<'_> {
             traced.samples += u64::from(length);
             // Order-free reducers never stop a ray early.
             if let Some(lanes) = ordered.lanes {
-                let max = ordered.extreme == Extreme::Max;
-                let _ = state.add(lanes.extremum(segment.start, segment.step, first, length, max));
+                let run =
+                    lanes.extremum(segment.start, segment.step, first, length, ordered.extreme);
+                let _ = state.add(run);
             } else {
                 for s in first..first + length {
                     let _ = integrator.sample(&mut state, sampler, at(s));

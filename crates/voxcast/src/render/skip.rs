@@ -126,47 +126,47 @@ impl<'a> SkipGrid<'a> {
     }
 
     /// [`SkipGrid::samples_inside`] for a ray that crosses many blocks, with `1 / |step|` per
-    /// axis given (∞ where the step is below 10⁻¹²). The product may differ from the quotient
+    /// axis given (not read where the step is below 10⁻¹²). The product may differ from the quotient
     /// by a rounding, far below the thousandth of a voxel kept from the face, so the samples
     /// counted still stay inside.
     #[inline(always)]
     pub fn samples_inside_fast(&self, p: Vec3, step: Vec3, inverse: Vec3, c: [usize; 3]) -> u32 {
-        let mut k = f32::INFINITY;
-        for a in 0..3 {
-            if inverse[a].is_infinite() {
-                continue;
-            }
-            let lo = (c[a] * MACROCELL) as f32;
-            let dist = if step[a] > 0.0 { lo + MACROCELL as f32 - p[a] } else { p[a] - lo };
-            k = k.min((dist - 1e-3) * inverse[a]);
-        }
-        if k.is_finite() {
-            k.max(0.0) as u32
-        } else {
-            u32::MAX
-        }
+        samples_before_exit(p, step, c, |margin, a| margin * inverse[a])
     }
 
     /// How many further samples `p + j·step` (j = 1, 2, …) certainly stay in block `c`: those
     /// at least a thousandth of a voxel inside its exit face.
     #[inline]
     pub fn samples_inside(&self, p: Vec3, step: Vec3, c: [usize; 3]) -> u32 {
-        let mut k = f32::INFINITY;
-        for a in 0..3 {
-            let d = step[a];
-            if d.abs() < 1e-12 {
-                continue;
-            }
-            let lo = (c[a] * MACROCELL) as f32;
-            let dist = if d > 0.0 { lo + MACROCELL as f32 - p[a] } else { p[a] - lo };
-            k = k.min((dist - 1e-3) / d.abs());
+        samples_before_exit(p, step, c, |margin, a| margin / step[a].abs())
+    }
+}
+
+/// The samples from `p` by `step` that stay a thousandth of a voxel inside block `c`'s exit
+/// faces, `per_step(distance − 10⁻³, axis)` turning each axis's distance into steps (axes
+/// whose step is below 10⁻¹² do not bound it; `u32::MAX` for a zero step).
+#[inline(always)]
+fn samples_before_exit(
+    p: Vec3,
+    step: Vec3,
+    c: [usize; 3],
+    per_step: impl Fn(f32, usize) -> f32,
+) -> u32 {
+    let mut k = f32::INFINITY;
+    for a in 0..3 {
+        let d = step[a];
+        if d.abs() < 1e-12 {
+            continue;
         }
-        if k.is_finite() {
-            k.max(0.0) as u32
-        } else {
-            // A zero step: every sample is at p.
-            u32::MAX
-        }
+        let lo = (c[a] * MACROCELL) as f32;
+        let dist = if d > 0.0 { lo + MACROCELL as f32 - p[a] } else { p[a] - lo };
+        k = k.min(per_step(dist - 1e-3, a));
+    }
+    if k.is_finite() {
+        k.max(0.0) as u32
+    } else {
+        // A zero step: every sample is at p.
+        u32::MAX
     }
 }
 

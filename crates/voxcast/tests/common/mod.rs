@@ -1,8 +1,23 @@
-//! Shared by the strategy tests: how far two images are apart.
+//! Shared by the integration tests: how far two images are apart, and the benchmark scene.
 
 #![allow(dead_code)]
 
-use voxcast::Image;
+use voxcast::classify::TransferFunction;
+use voxcast::phantom::Phantom;
+use voxcast::{Image, Volume, VoxelType};
+
+/// Marschner–Lobb n³ with the benchmark's TF (`examples/tf/marschner-lobb.json`: visible
+/// only between 90 and 170).
+pub fn marschner_lobb(n: usize, voxel_type: VoxelType) -> (Volume, TransferFunction) {
+    let volume = Phantom::MarschnerLobb.generate(n, voxel_type).unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/tf/marschner-lobb.json"
+    ))
+    .unwrap();
+    let tf = TransferFunction::from_json_str(&text, &volume.value_range()).unwrap();
+    (volume, tf)
+}
 
 /// Root-mean-square difference over the RGB channels (associated colour).
 pub fn rmse(a: &Image, b: &Image) -> f64 {

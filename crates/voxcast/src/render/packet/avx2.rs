@@ -9,8 +9,9 @@
 //! (four bytes around the pair for u8, the pair itself for u16).
 //!
 //! # Safety
-//! The functions here use AVX2 and must only run where the CPU has it; [`super::Kernel`]
-//! checks that once, before any call. Every gather reads inside the voxel slice or the
+//! The functions here use AVX2 and must only run where the CPU has it: the two entry points
+//! take a [`super::Kernel`] or [`super::RunExtremum`], which hold an [`Avx2`] that only
+//! `Avx2::detect` makes. Every gather reads inside the voxel slice or the
 //! table it is given: the indices come from coordinates clamped into the grid (or, for the
 //! gradient, from lanes tested to lie at least one voxel inside it), as each gather's
 //! comment says.
@@ -20,7 +21,8 @@ use std::arch::x86_64::*;
 
 use glam::Vec3;
 
-use super::{GridLanes, Kernel, LaneIn, LaneOut, LANES};
+use super::{Avx2, GridLanes, Kernel, LaneIn, LaneOut, LANES};
+use crate::composite::Extreme;
 use crate::volume::MACROCELL;
 
 /// A vector of eight f32.
@@ -169,8 +171,9 @@ impl Lanes for U16 {
 
 /// Traces up to eight rays; lanes with `count == 0` are padding.
 pub(super) fn trace(kernel: &Kernel<'_>, lanes: &[LaneIn; LANES]) -> [LaneOut; LANES] {
-    assert!(kernel.has_avx2(), "the AVX2 kernel needs AVX2");
-    // SAFETY: AVX2 is present (asserted); the voxel slice matches the kernel's dims.
+    let _: Avx2 = kernel.avx2;
+    // SAFETY: AVX2 is present (the kernel holds the proof); the voxel slice matches the
+    // kernel's dims.
     unsafe {
         match kernel.voxels {
             super::Voxels::U8(d) => trace_lanes::<U8>(kernel, d.as_ptr(), lanes),
@@ -529,19 +532,21 @@ unsafe fn trilinear<L: Lanes>(g: &GridLanes, data: *const u8, p: &[F; 3]) -> F {
     blend([[[c000, c001], [c010, c011]], [[c100, c101], [c110, c111]]], f[0], f[1], f[2])
 }
 
-/// The largest (`max`) or smallest value of the trilinear samples `start + step·s` for
-/// `s` in `first .. first + count` (`count ≥ 1`), eight at a time; each sample is bitwise
-/// the scalar path's, and the extreme of a set does not depend on the order.
+/// The `extreme` of the trilinear samples `start + step·s` for `s` in
+/// `first .. first + count` (`count ≥ 1`), eight at a time; each sample is bitwise the
+/// scalar path's, and the extreme of a set does not depend on the order.
 pub(super) fn run_extremum(
     runs: &super::RunExtremum<'_>,
     start: Vec3,
     step: Vec3,
     first: u32,
     count: u32,
-    max: bool,
+    extreme: Extreme,
 ) -> f32 {
-    assert!(super::available() && count >= 1, "the AVX2 kernel needs AVX2");
-    // SAFETY: AVX2 is present (asserted); the voxel slice matches the grid.
+    assert!(count >= 1, "a run has at least one sample");
+    let max = extreme == Extreme::Max;
+    let _: Avx2 = runs.avx2;
+    // SAFETY: AVX2 is present (`runs` holds the proof); the voxel slice matches the grid.
     unsafe {
         match runs.voxels {
             super::Voxels::U8(d) => {

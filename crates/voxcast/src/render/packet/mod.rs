@@ -18,7 +18,7 @@ use glam::{Mat3, Vec3, Vec4};
 use super::raycast::{Frame, Rendered, Traced};
 use super::{Classification, Mode, Order, Traversal};
 use crate::classify::lut::TransferLut;
-use crate::composite::{Compositor, FrontToBack};
+use crate::composite::{Compositor, Extreme, FrontToBack};
 use crate::sample::{Filter, Sampler, Trilinear, VoxelGrid};
 use crate::shade::BlinnPhong;
 use crate::volume::{VoxelData, VoxelType};
@@ -138,6 +138,7 @@ impl GridLanes {
 pub(crate) struct RunExtremum<'a> {
     pub voxels: Voxels<'a>,
     pub grid: GridLanes,
+    pub avx2: Avx2,
 }
 
 impl<'a> RunExtremum<'a> {
@@ -145,13 +146,8 @@ impl<'a> RunExtremum<'a> {
     pub(super) fn for_frame(frame: &Frame<'a>) -> Option<Self> {
         let s = frame.settings;
         let v = frame.volume;
-        let usable = s.ray_packets
-            && s.filter == Filter::Trilinear
-            && v.dims().iter().all(|&n| n >= 2)
-            && v.geometry().voxel_count() <= i32::MAX as usize
-            && segments_fit(frame)
-            && available();
-        if !usable {
+        let avx2 = Avx2::detect()?;
+        if !(s.ray_packets && s.filter == Filter::Trilinear && grid_fits(frame, 2)) {
             return None;
         }
         let geometry = v.geometry();
@@ -160,26 +156,27 @@ impl<'a> RunExtremum<'a> {
             VoxelData::U16(d) => (Voxels::U16(d), GridLanes::of(&VoxelGrid::new(d, geometry))),
             _ => return None,
         };
-        Some(RunExtremum { voxels, grid })
+        Some(RunExtremum { voxels, grid, avx2 })
     }
 
-    /// The largest (`max`) or smallest value of the samples `start + step·s`,
-    /// `s ∈ first .. first + count`: bitwise the extreme of the scalar samples.
+    /// The `extreme` of the samples `start + step·s`, `s ∈ first .. first + count`:
+    /// bitwise the extreme of the scalar samples.
     pub(super) fn extremum(
         &self,
         start: Vec3,
         step: Vec3,
         first: u32,
         count: u32,
-        max: bool,
+        extreme: Extreme,
     ) -> f32 {
         #[cfg(target_arch = "x86_64")]
         {
-            avx2::run_extremum(self, start, step, first, count, max)
+            avx2::run_extremum(self, start, step, first, count, extreme)
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            let _ = (start, step, first, count, max);
+            // No `Avx2` can be made here, so no `RunExtremum` either.
+            let _ = (start, step, first, count, extreme);
             unreachable!("only built where the CPU has AVX2")
         }
     }
@@ -195,6 +192,7 @@ pub(crate) struct Shading {
 
 /// One frame's inputs to the kernel.
 pub(crate) struct Kernel<'a> {
+    pub avx2: Avx2,
     pub voxels: Voxels<'a>,
     pub grid: GridLanes,
     pub lut: LutLanes,
@@ -206,30 +204,43 @@ pub(crate) struct Kernel<'a> {
     pub border_gradient: &'a (dyn Fn(Vec3) -> Vec3 + Sync),
 }
 
-impl Kernel<'_> {
-    /// True when the CPU runs the AVX2 kernel.
-    pub fn has_avx2(&self) -> bool {
-        available()
+/// Proof that this CPU has AVX2: only [`Avx2::detect`] makes one, so the kernels that are
+/// handed one need no check of their own.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Avx2(());
+
+impl Avx2 {
+    /// `Some` when the CPU has AVX2.
+    pub(crate) fn detect() -> Option<Avx2> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx2").then_some(Avx2(()))
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            None
+        }
     }
 }
 
 /// True when this CPU can run ray packets.
 pub fn available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    Avx2::detect().is_some()
+}
+
+/// The grid conditions of every kernel here: at least `least` voxels per axis, voxel
+/// indices that fit an i32 lane, and segments whose sample counts do too.
+fn grid_fits(frame: &Frame<'_>, least: usize) -> bool {
+    frame.volume.dims().iter().all(|&n| n >= least)
+        && frame.volume.geometry().voxel_count() <= i32::MAX as usize
+        && segments_fit(frame)
 }
 
 /// Renders `frame` with ray packets when its settings, its voxels and the CPU allow;
 /// `None` leaves it to the scalar path.
 pub(super) fn try_render(frame: &Frame<'_>) -> Option<Rendered> {
     let s = frame.settings;
-    let dims = frame.volume.dims();
+    let avx2 = Avx2::detect()?;
     let least = if s.shading.is_some() { 4 } else { 2 };
     let eligible = s.ray_packets
         && s.mode == Mode::Dvr
@@ -239,17 +250,14 @@ pub(super) fn try_render(frame: &Frame<'_>) -> Option<Rendered> {
         && s.filter == Filter::Trilinear
         && !s.adaptive_step
         && frame.tf.gradient_opacity().is_none()
-        && dims.iter().all(|&n| n >= least)
-        && frame.volume.geometry().voxel_count() <= i32::MAX as usize
         && matches!(frame.volume.voxel_type(), VoxelType::U8 | VoxelType::U16)
-        && segments_fit(frame)
-        && available();
+        && grid_fits(frame, least);
     if !eligible {
         return None;
     }
     Some(match frame.volume.data() {
-        VoxelData::U8(d) => render_typed(frame, d, Voxels::U8(d)),
-        VoxelData::U16(d) => render_typed(frame, d, Voxels::U16(d)),
+        VoxelData::U8(d) => render_typed(frame, d, Voxels::U8(d), avx2),
+        VoxelData::U16(d) => render_typed(frame, d, Voxels::U16(d), avx2),
         _ => return None,
     })
 }
@@ -267,6 +275,7 @@ fn render_typed<T: crate::volume::Voxel>(
     frame: &Frame<'_>,
     data: &[T],
     voxels: Voxels<'_>,
+    avx2: Avx2,
 ) -> Rendered {
     let grid = VoxelGrid::new(data, frame.volume.geometry());
     let sampler = Trilinear(grid);
@@ -274,6 +283,7 @@ fn render_typed<T: crate::volume::Voxel>(
     let lut = frame.lut;
     let settings = frame.settings;
     let kernel = Kernel {
+        avx2,
         voxels,
         grid: GridLanes::of(&grid),
         lut: LutLanes::new(lut),
