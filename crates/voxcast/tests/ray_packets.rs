@@ -110,6 +110,47 @@ fn packets_match_the_scalar_path_bitwise() {
 }
 
 #[test]
+fn packets_marched_together_match_the_scalar_path_bitwise() {
+    // At about a voxel per pixel or less, most packets' rays stay within a fine block of one
+    // another and skip by one ray's blocks (the packet's "together" walk); at the coarser
+    // sizes above, most packets skip lane by lane. Both must give the scalar pixels.
+    let (volume, tf) = ml(40, VoxelType::U8);
+    let plain = RenderSettings::default();
+    let cases: Vec<(&str, RenderSettings, Projection)> = vec![
+        ("unshaded", plain.clone(), Projection::Orthographic),
+        ("shaded", RenderSettings { shading: shaded(), ..plain.clone() }, Projection::Perspective),
+        (
+            "jitter, early termination 0.3, step 0.37",
+            RenderSettings {
+                jitter: true,
+                early_ray_termination: 0.3,
+                step: 0.37,
+                ..plain.clone()
+            },
+            Projection::Orthographic,
+        ),
+        (
+            "crop box, step 1.9",
+            RenderSettings {
+                clip: Clip {
+                    crop: Some(CropBox { lo: [3.0, 0.5, 5.5], hi: [33.0, 39.0, 36.0] }),
+                    planes: vec![],
+                },
+                step: 1.9,
+                ..plain.clone()
+            },
+            Projection::Perspective,
+        ),
+    ];
+    for (what, settings, projection) in &cases {
+        for azimuth in [30.0, 137.0] {
+            let cam = camera(&volume, azimuth, *projection, 150);
+            same_as_scalar(&format!("{what}, azimuth {azimuth}"), &volume, &cam, &tf, settings);
+        }
+    }
+}
+
+#[test]
 fn packets_match_on_u16_and_on_rotated_anisotropic_grids() {
     // u16 voxels: the kernel's other gather (ML over 0 … 65535, the benchmark's TF scaled).
     let (volume, _) = ml(40, VoxelType::U16);
@@ -181,18 +222,27 @@ fn packets_match_every_progressive_level_and_thread_count() {
 #[test]
 fn packet_skipping_counts_add_up_and_save_samples() {
     let (volume, tf) = ml(64, VoxelType::U8);
-    let cam = camera(&volume, 30.0, Projection::Orthographic, 64);
-    let s = RenderSettings { early_ray_termination: 1.0, ..RenderSettings::default() };
-    let [on, off] = same_as_scalar("skipping", &volume, &cam, &tf, &s);
-    let plain = RenderSettings { empty_space_skipping: false, ..s.clone() };
-    let [all, _] = same_as_scalar("no skipping", &volume, &cam, &tf, &plain);
-    // Without termination every sample position is either taken or skipped.
-    assert_eq!(on.samples + on.skipped, all.samples, "packets: taken + skipped");
-    assert_eq!(off.samples + off.skipped, all.samples, "scalar: taken + skipped");
-    // A packet samples all its lanes while one of them sees its block, so it takes a few
-    // more samples than single rays; it must still skip most of what they skip.
-    println!("skipped: packets {} scalar {} of {}", on.skipped, off.skipped, all.samples);
-    assert!(on.skipped as f64 >= 0.8 * off.skipped as f64 && on.skipped > 0);
+    // 64 pixels: packets mostly skip lane by lane; 200: mostly together (see above).
+    for size in [64, 200] {
+        let cam = camera(&volume, 30.0, Projection::Orthographic, size);
+        let s = RenderSettings { early_ray_termination: 1.0, ..RenderSettings::default() };
+        let [on, off] = same_as_scalar("skipping", &volume, &cam, &tf, &s);
+        let plain = RenderSettings { empty_space_skipping: false, ..s.clone() };
+        let [all, _] = same_as_scalar("no skipping", &volume, &cam, &tf, &plain);
+        // Without termination every sample position is either taken or skipped.
+        assert_eq!(on.samples + on.skipped, all.samples, "{size}: packets: taken + skipped");
+        assert_eq!(off.samples + off.skipped, all.samples, "{size}: scalar: taken + skipped");
+        // A packet samples all its lanes while one of them sees its block, and a packet
+        // marched together decides on blocks dilated by one, so it takes more samples than
+        // single rays; it must still skip most of what they skip. (Measured: 83 % at 64
+        // pixels, 73 % at 200; on the 256³ benchmark the share skipped drops from 55 % to
+        // 52 % of the positions.)
+        println!(
+            "{size} pixels, skipped: packets {} scalar {} of {}",
+            on.skipped, off.skipped, all.samples
+        );
+        assert!(on.skipped as f64 >= 0.7 * off.skipped as f64 && on.skipped > 0, "{size}");
+    }
 }
 
 #[test]

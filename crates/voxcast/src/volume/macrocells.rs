@@ -29,7 +29,7 @@ impl Macrocells {
     pub fn build(volume: &Volume) -> Macrocells {
         let n = volume.dims();
         let dims = n.map(|n| n.saturating_sub(1).div_ceil(MACROCELL).max(1));
-        let ranges = with_voxels!(volume.data(), v => block_ranges(v, n, dims));
+        let ranges = with_voxels!(volume.data(), v => block_ranges(v, n, dims, MACROCELL));
         let dilated = dilate(&ranges, dims);
         Macrocells { dims, ranges, dilated }
     }
@@ -57,11 +57,44 @@ impl Macrocells {
     }
 }
 
-fn block_ranges<T: Voxel>(v: &[T], n: [usize; 3], dims: [usize; 3]) -> Vec<[f32; 2]> {
+/// Cells per side of a fine block ([`FineCells`]).
+pub const FINE_CELL: usize = 4;
+
+/// Value ranges per block of [`FINE_CELL`]³ cells, laid out as [`Macrocells`] are, dilated
+/// by one block: a block's range bounds the trilinear values of every cell whose
+/// coordinates differ from one of the block's cells by at most [`FINE_CELL`] per axis. Ray
+/// packets whose rays stay that close decide on one ray's block for all of them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FineCells {
+    dims: [usize; 3],
+    dilated: Vec<[f32; 2]>,
+}
+
+impl FineCells {
+    /// Scans `volume` once.
+    pub fn build(volume: &Volume) -> FineCells {
+        let n = volume.dims();
+        let dims = n.map(|n| n.saturating_sub(1).div_ceil(FINE_CELL).max(1));
+        let ranges = with_voxels!(volume.data(), v => block_ranges(v, n, dims, FINE_CELL));
+        FineCells { dims, dilated: dilate(&ranges, dims) }
+    }
+
+    /// Blocks per axis.
+    pub fn dims(&self) -> [usize; 3] {
+        self.dims
+    }
+
+    /// `[min, max]` over each block and its 26 neighbours, x fastest.
+    pub fn dilated_ranges(&self) -> &[[f32; 2]] {
+        &self.dilated
+    }
+}
+
+fn block_ranges<T: Voxel>(v: &[T], n: [usize; 3], dims: [usize; 3], size: usize) -> Vec<[f32; 2]> {
     let [mx, my, mz] = dims;
     let voxels = |m: usize, axis: usize| {
-        let lo = m * MACROCELL;
-        lo..=((m + 1) * MACROCELL).min(n[axis] - 1)
+        let lo = m * size;
+        lo..=((m + 1) * size).min(n[axis] - 1)
     };
     (0..mx * my * mz)
         .into_par_iter()
@@ -89,6 +122,7 @@ fn block_ranges<T: Voxel>(v: &[T], n: [usize; 3], dims: [usize; 3]) -> Vec<[f32;
 fn dilate(ranges: &[[f32; 2]], [mx, my, mz]: [usize; 3]) -> Vec<[f32; 2]> {
     let around = |m: usize, n: usize| m.saturating_sub(1)..=(m + 1).min(n - 1);
     (0..mx * my * mz)
+        .into_par_iter()
         .map(|m| {
             let (a, b, c) = (m % mx, (m / mx) % my, m / (mx * my));
             let mut out = [f32::INFINITY, f32::NEG_INFINITY];
@@ -123,6 +157,20 @@ mod tests {
         assert_eq!(m.ranges()[2], [160.0, 198.0]);
         assert_eq!(m.dilated_ranges()[0], [0.0, 168.0]);
         assert_eq!(m.dilated_ranges()[1], [0.0, 198.0]);
+    }
+
+    #[test]
+    fn fine_ranges_cover_the_neighbouring_blocks() {
+        let g = Geometry::new([20, 9, 1]).unwrap();
+        let v = Volume::from_fn(g, VoxelType::F32, |i, j, _| (i * 10 + j) as f32);
+        let f = FineCells::build(&v);
+        // 19 cells along x → 5 blocks of 4; 8 along y → 2; one voxel along z → 1.
+        assert_eq!(f.dims(), [5, 2, 1]);
+        // Block (1, 0) holds voxels 4…8 along x and 0…4 along y; with its neighbours,
+        // 0…12 and 0…8.
+        assert_eq!(f.dilated_ranges()[1], [0.0, 128.0]);
+        // Block (4, 1): voxels 16…19 and 4…8; with its neighbours, 12…19 and 0…8.
+        assert_eq!(f.dilated_ranges()[9], [120.0, 198.0]);
     }
 
     #[test]

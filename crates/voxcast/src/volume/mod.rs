@@ -8,7 +8,7 @@ mod voxel;
 
 pub use cells::{corner_nodes, dual_grid};
 pub use geometry::{validate_dims, Geometry, MAX_VOXELS};
-pub use macrocells::{Macrocells, MACROCELL};
+pub use macrocells::{FineCells, Macrocells, FINE_CELL, MACROCELL};
 pub use stats::{Histogram, ValueRange};
 pub use voxel::{Voxel, VoxelType};
 
@@ -123,6 +123,7 @@ pub struct Volume {
 #[derive(Debug, Clone, Default)]
 struct Derived {
     macrocells: OnceLock<Arc<Macrocells>>,
+    fine_cells: OnceLock<Arc<FineCells>>,
     max_gradient: OnceLock<f64>,
 }
 
@@ -193,6 +194,11 @@ impl Volume {
     /// The min/max macrocell grid, built on first use and kept.
     pub fn macrocells(&self) -> Arc<Macrocells> {
         self.derived.macrocells.get_or_init(|| Arc::new(Macrocells::build(self))).clone()
+    }
+
+    /// The value ranges of blocks of [`FINE_CELL`]³ cells, built on first use and kept.
+    pub fn fine_cells(&self) -> Arc<FineCells> {
+        self.derived.fine_cells.get_or_init(|| Arc::new(FineCells::build(self))).clone()
     }
 
     /// `f(self)`, computed on first use and kept: the largest central-difference gradient

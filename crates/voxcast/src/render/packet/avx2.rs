@@ -23,7 +23,7 @@ use glam::Vec3;
 
 use super::{Avx2, GridLanes, Kernel, LaneIn, LaneOut, LANES};
 use crate::composite::Extreme;
-use crate::volume::MACROCELL;
+use crate::volume::{FINE_CELL, MACROCELL};
 
 /// A vector of eight f32.
 type F = __m256;
@@ -217,21 +217,165 @@ unsafe fn trace_lanes<L: Lanes>(
     let counts: [u32; LANES] = std::array::from_fn(|l| lanes[l].count);
     let max_count = counts.iter().copied().max().unwrap_or(0);
 
-    let mut color = [_mm256_setzero_ps(); 3];
-    let mut alpha = _mm256_setzero_ps();
     // Lanes that stopped early (and padding, which never starts).
-    let mut done = _mm256_cmpeq_epi32(rays.count, _mm256_setzero_si256());
-    let mut taken = _mm256_setzero_si256();
-    let mut skipped = _mm256_setzero_si256();
+    let done = _mm256_cmpeq_epi32(rays.count, _mm256_setzero_si256());
+    let zero = _mm256_setzero_si256();
+    let mut st = Steps {
+        color: [_mm256_setzero_ps(); 3],
+        alpha: _mm256_setzero_ps(),
+        taken: zero,
+        skipped: zero,
+        done,
+    };
+    let together = kernel.skip.as_ref().and_then(|g| Some((g, together(lanes, max_count)?)));
+    // SAFETY (both): AVX2 present and `data` as the contract says.
+    match together {
+        Some((grid, lead)) => unsafe {
+            march_together::<L>(kernel, data, &rays, grid, &lanes[lead], max_count, &mut st)
+        },
+        None => unsafe { march_apart::<L>(kernel, data, &rays, max_count, &mut st) },
+    }
+    let Steps { color, alpha, taken, skipped, done } = st;
+    let (r, g, b, a) = (store(color[0]), store(color[1]), store(color[2]), store(alpha));
+    let (taken, done, skipped) = (store_i(taken), store_i(done), store_i(skipped));
+    std::array::from_fn(|l| LaneOut {
+        color: Vec3::new(r[l], g[l], b[l]),
+        alpha: a[l],
+        samples: taken[l] as u64,
+        skipped: skipped[l] as u64,
+        terminated: lanes[l].count > 0 && done[l] != 0,
+    })
+}
+
+/// The lane that leads a packet marched together, when every lane's sample of any index
+/// stays within [`FINE_CELL`] voxels (per axis, with room for rounding) of the leading
+/// lane's: `|Δstart| + n·|Δstep|` over the packet's `n` samples. The leader is a lane with
+/// the most samples, so its samples lie on its segment, inside the grid.
+fn together(lanes: &[LaneIn; LANES], max_count: u32) -> Option<usize> {
+    let lead = lanes.iter().position(|l| l.count == max_count)?;
+    let (a, n) = (&lanes[lead], max_count as f32);
+    let reach = lanes
+        .iter()
+        .filter(|l| l.count > 0)
+        .map(|l| ((l.start - a.start).abs() + (l.step - a.step).abs() * n).max_element())
+        .fold(0.0f32, f32::max);
+    // Below FINE_CELL: the cells' lower corners then differ by at most FINE_CELL per axis,
+    // so each lane's cell lies in the leader's block or a neighbour.
+    (reach <= FINE_CELL as f32 - 1e-2).then_some(lead)
+}
+
+/// The fine block of the leader's sample `s` — whether the packet can see it (its dilated
+/// range), and how many samples from `s` on the leader stays in it (at least 1) — the
+/// scalar form of [`block_runs`] on the fine grid (`inverse`: `1 / |step|` per axis).
+fn packet_block(grid: &super::SkipLanes, lead: &LaneIn, inverse: Vec3, s: u32) -> (bool, u32) {
+    let t = s as f32;
+    let p = lead.start + lead.step * t;
+    let mut b = [0usize; 3];
+    let mut k = f32::INFINITY;
+    for a in 0..3 {
+        let x = p[a].max(0.0).min(grid.hi[a]);
+        let cell = (x as i32).min(grid.cell_hi[a]) as usize;
+        b[a] = (cell / FINE_CELL).min(grid.fine_dims[a] - 1);
+        let d = lead.step[a];
+        if d.abs() >= 1e-12 {
+            let lo = (b[a] * FINE_CELL) as f32;
+            let dist = if d > 0.0 { lo + FINE_CELL as f32 - p[a] } else { p[a] - lo };
+            k = k.min((dist - 1e-3) * inverse[a]);
+        }
+    }
+    let d = grid.fine_dims;
+    let seen = grid.fine[b[0] + d[0] * (b[1] + d[1] * b[2])];
+    let k = k.clamp(0.0, (1u32 << 30) as f32);
+    (seen, k as u32 + 1)
+}
+
+/// The lanes' samples, skipping by the leader's fine blocks ([`together`]): a block the
+/// packet cannot see, dilated by one block, holds every lane's sample of the same index in
+/// its range, so those samples would all add exact zeros.
+///
+/// # Safety
+/// AVX2 present; `data` as for [`trace_lanes`].
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn march_together<L: Lanes>(
+    kernel: &Kernel<'_>,
+    data: *const u8,
+    rays: &Rays,
+    grid: &super::SkipLanes,
+    lead: &LaneIn,
+    max_count: u32,
+    st: &mut Steps,
+) {
+    let inverse = lead.step.abs().recip();
+    let mut s = 0u32;
+    // The block after the current stretch, found while looking for the stretch's end.
+    let mut ahead = None;
+    while s < max_count {
+        let here = _mm256_set1_epi32(s as i32);
+        let running = _mm256_andnot_si256(st.done, _mm256_cmpgt_epi32(rays.count, here));
+        if _mm256_testz_si256(running, running) == 1 {
+            break;
+        }
+        // The stretch of blocks from s on that the packet sees alike (a visible one looked
+        // ahead a little only, as its lanes may soon terminate).
+        let (seen, run) = ahead.take().unwrap_or_else(|| packet_block(grid, lead, inverse, s));
+        let mut end = s + run.min(max_count - s);
+        while end < max_count && (!seen || end - s < 32) {
+            let (next, run) = packet_block(grid, lead, inverse, end);
+            if next != seen {
+                ahead = Some((next, run));
+                break;
+            }
+            end += run.min(max_count - end);
+        }
+        if !seen {
+            // Each running lane skips to the end of its segment at most.
+            let left = _mm256_sub_epi32(rays.count, here);
+            let leap = _mm256_min_epi32(_mm256_set1_epi32((end - s) as i32), left);
+            st.skipped = _mm256_add_epi32(st.skipped, _mm256_and_si256(running, leap));
+            s = end;
+            continue;
+        }
+        let mut running = running;
+        while s < end {
+            // SAFETY (each): AVX2 present and `data` as the contract says.
+            s += if s + 4 <= end {
+                unsafe { steps::<L, 4>(kernel, data, rays, s, running, st) }
+            } else if s + 2 <= end {
+                unsafe { steps::<L, 2>(kernel, data, rays, s, running, st) }
+            } else {
+                unsafe { steps::<L, 1>(kernel, data, rays, s, running, st) }
+            };
+            let here = _mm256_set1_epi32(s as i32);
+            running = _mm256_andnot_si256(st.done, _mm256_cmpgt_epi32(rays.count, here));
+            if _mm256_testz_si256(running, running) == 1 {
+                return;
+            }
+        }
+    }
+}
+
+/// The lanes' samples, each lane skipping by its own blocks ([`block_runs`]): the packet
+/// leaps when no running lane is in a block it can see.
+///
+/// # Safety
+/// AVX2 present; `data` as for [`trace_lanes`].
+#[target_feature(enable = "avx2")]
+unsafe fn march_apart<L: Lanes>(
+    kernel: &Kernel<'_>,
+    data: *const u8,
+    rays: &Rays,
+    max_count: u32,
+    st: &mut Steps,
+) {
     // Skipping: the sample index at which each lane must look up its block again, and
     // whether its current block is visible (a mask).
     let mut next = _mm256_setzero_si256();
     let mut visible = _mm256_setzero_si256();
-
     let mut s = 0u32;
     while s < max_count {
         let here = _mm256_set1_epi32(s as i32);
-        let running = _mm256_andnot_si256(done, _mm256_cmpgt_epi32(rays.count, here));
+        let running = _mm256_andnot_si256(st.done, _mm256_cmpgt_epi32(rays.count, here));
         if _mm256_testz_si256(running, running) == 1 {
             break;
         }
@@ -242,7 +386,7 @@ unsafe fn trace_lanes<L: Lanes>(
                 _mm256_cmpgt_epi32(_mm256_add_epi32(here, _mm256_set1_epi32(1)), next),
             );
             if _mm256_testz_si256(stale, stale) == 0 {
-                let (run, seen) = block_runs(grid, &rays, s);
+                let (run, seen) = block_runs(grid, rays, s);
                 next = _mm256_blendv_epi8(next, _mm256_add_epi32(here, run), stale);
                 visible = _mm256_blendv_epi8(visible, seen, stale);
             }
@@ -253,7 +397,7 @@ unsafe fn trace_lanes<L: Lanes>(
                 let ends = store_i(_mm256_blendv_epi8(_mm256_set1_epi32(i32::MAX), next, running));
                 let end = ends.iter().copied().min().unwrap_or(i32::MAX) as u32;
                 let leap = _mm256_and_si256(running, _mm256_set1_epi32((end - s) as i32));
-                skipped = _mm256_add_epi32(skipped, leap);
+                st.skipped = _mm256_add_epi32(st.skipped, leap);
                 s = end;
                 continue;
             }
@@ -273,28 +417,16 @@ unsafe fn trace_lanes<L: Lanes>(
                     }
                 }
         };
-        let mut state = Steps { color, alpha, taken, done };
         // SAFETY (each): AVX2 present and `data` as the contract says.
         let n = if fits(4) {
-            unsafe { steps::<L, 4>(kernel, data, &rays, s, running, &mut state) }
+            unsafe { steps::<L, 4>(kernel, data, rays, s, running, st) }
         } else if fits(2) {
-            unsafe { steps::<L, 2>(kernel, data, &rays, s, running, &mut state) }
+            unsafe { steps::<L, 2>(kernel, data, rays, s, running, st) }
         } else {
-            unsafe { steps::<L, 1>(kernel, data, &rays, s, running, &mut state) }
+            unsafe { steps::<L, 1>(kernel, data, rays, s, running, st) }
         };
-        (color, alpha, taken, done) = (state.color, state.alpha, state.taken, state.done);
         s += n;
     }
-
-    let (r, g, b, a) = (store(color[0]), store(color[1]), store(color[2]), store(alpha));
-    let (taken, done, skipped) = (store_i(taken), store_i(done), store_i(skipped));
-    std::array::from_fn(|l| LaneOut {
-        color: Vec3::new(r[l], g[l], b[l]),
-        alpha: a[l],
-        samples: taken[l] as u64,
-        skipped: skipped[l] as u64,
-        terminated: lanes[l].count > 0 && done[l] != 0,
-    })
 }
 
 /// [`super::super::skip::SkipGrid::block`] and `samples_inside` for every lane at sample `s`:
@@ -353,6 +485,7 @@ struct Steps {
     color: [F; 3],
     alpha: F,
     taken: I,
+    skipped: I,
     done: I,
 }
 
@@ -714,4 +847,37 @@ unsafe fn axis_gradient<L: Lanes>(
         out = lanes.map(|a| load(&a));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lane(start: [f32; 3], step: [f32; 3], count: u32) -> LaneIn {
+        LaneIn { start: start.into(), step: step.into(), count, light: Vec3::Z }
+    }
+
+    #[test]
+    fn packets_march_together_only_while_their_rays_stay_within_a_fine_block() {
+        let step = [0.3, 0.2, 0.1];
+        let mut lanes = [LaneIn::default(); LANES];
+        for (l, x) in lanes.iter_mut().zip([0.0f32, 1.0, 2.0, 3.0]) {
+            *l = lane([10.0 + x, 10.0, 10.0], step, 40);
+        }
+        // The leader is a lane with the most samples; padding lanes do not count.
+        lanes[2].count = 50;
+        assert_eq!(together(&lanes, 50), Some(2));
+        // Three voxels and a bit from the leader along one axis: still together…
+        lanes[0].start.x = 12.0 - 3.9;
+        assert_eq!(together(&lanes, 50), Some(2));
+        // …but not at four (the cells could then lie two blocks apart).
+        lanes[0].start.x = 12.0 - 4.0;
+        assert_eq!(together(&lanes, 50), None);
+        // Diverging steps (perspective) count over all the packet's samples, per axis.
+        lanes[0].start.x = 12.0;
+        lanes[1].step = Vec3::new(0.3 + 0.07, 0.2, 0.1);
+        assert_eq!(together(&lanes, 50), None, "1 apart at the start plus 0.07 × 50 on x");
+        lanes[1].step = Vec3::new(0.3 + 0.05, 0.2, 0.1 + 0.07);
+        assert_eq!(together(&lanes, 50), Some(2), "x: 1 + 2.5, z: 3.5");
+    }
 }

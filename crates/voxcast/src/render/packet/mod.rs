@@ -6,9 +6,13 @@
 //! floating-point operations in its order, so every pixel is bitwise the same (the tests
 //! compare the two). Rays are grouped eight by eight in a tile's pixel order; each lane keeps
 //! its own clipped segment, jitter, light direction and termination. Empty-space skipping
-//! takes the scalar path's block decision per lane; the packet leaps when no running lane is
-//! in a visible block, and otherwise samples every running lane — a lane in an invisible
-//! block then adds exact zeros, so its pixel does not depend on its neighbours.
+//! comes in two forms. Where every lane's sample of an index lies within
+//! [`crate::volume::FINE_CELL`] voxels of the leading lane's (most packets at a voxel per
+//! pixel or finer), the packet walks the leader's fine blocks, whose ranges are dilated by
+//! one block, so one decision covers all eight rays. Elsewhere each lane takes the scalar
+//! path's macrocell decision, and the packet leaps when no running lane is in a visible
+//! block. Either way every running lane is sampled otherwise — a lane in an invisible block
+//! then adds exact zeros, so its pixel does not depend on its neighbours.
 //!
 //! The kernel needs AVX2 (x86-64, checked at run time); elsewhere, and for any other
 //! configuration, the scalar path renders. `RenderSettings::ray_packets` turns it off.
@@ -21,8 +25,9 @@ use crate::classify::lut::TransferLut;
 use crate::composite::{Compositor, Extreme, FrontToBack};
 use crate::sample::{Filter, Sampler, Trilinear, VoxelGrid};
 use crate::shade::BlinnPhong;
-use crate::volume::{VoxelData, VoxelType};
+use crate::volume::{FineCells, VoxelData, VoxelType};
 use crate::RenderStats;
+use rayon::prelude::*;
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
@@ -108,16 +113,27 @@ pub(crate) struct SkipLanes {
     pub dims: [i32; 3],
     pub hi: [f32; 3],
     pub cell_hi: [i32; 3],
+    /// The packet level: per block of [`crate::volume::FINE_CELL`]³ cells (x fastest), true where the
+    /// classification can see some value of the block or of its 26 neighbours.
+    pub fine: Vec<bool>,
+    pub fine_dims: [usize; 3],
 }
 
 impl SkipLanes {
-    fn new(grid: &super::skip::SkipGrid<'_>) -> Self {
-        let (visible, dims, hi, cell_hi) = grid.lanes();
+    fn new(
+        grid: &super::skip::SkipGrid<'_>,
+        fine: &FineCells,
+        visible: impl Fn([f32; 2]) -> bool + Sync,
+    ) -> Self {
+        let (blocks, dims, hi, cell_hi) = grid.lanes();
+        let packet = fine.dilated_ranges().par_iter().map(|&r| visible(r)).collect();
         SkipLanes {
-            visible: visible.iter().map(|&v| -i32::from(v)).collect(),
+            visible: blocks.iter().map(|&v| -i32::from(v)).collect(),
             dims: dims.map(|n| n as i32),
             hi,
             cell_hi: cell_hi.map(|n| n as i32),
+            fine: packet,
+            fine_dims: fine.dims(),
         }
     }
 }
@@ -289,7 +305,10 @@ fn render_typed<T: crate::volume::Voxel>(
         lut: LutLanes::new(lut),
         skip: frame
             .skip_grid(false, |r| lut.any_visible(r[0], r[1], 0))
-            .map(|g| SkipLanes::new(&g)),
+            // (The grid exists only with skipping on: the adaptive step takes the scalar path.)
+            .map(|g| {
+                SkipLanes::new(&g, &frame.volume.fine_cells(), |r| lut.any_visible(r[0], r[1], 0))
+            }),
         shading: settings.shading.map(|phong| Shading {
             phong,
             world: frame.world_gradient().0,
