@@ -264,29 +264,77 @@ fn together(lanes: &[LaneIn; LANES], max_count: u32) -> Option<usize> {
     (reach <= FINE_CELL as f32 - 1e-2).then_some(lead)
 }
 
-/// The fine block of the leader's sample `s` — whether the packet can see it (its dilated
-/// range), and how many samples from `s` on the leader stays in it (at least 1) — the
-/// scalar form of [`block_runs`] on the fine grid (`inverse`: `1 / |step|` per axis).
-fn packet_block(grid: &super::SkipLanes, lead: &LaneIn, inverse: Vec3, s: u32) -> (bool, u32) {
-    let t = s as f32;
-    let p = lead.start + lead.step * t;
-    let mut b = [0usize; 3];
-    let mut k = f32::INFINITY;
-    for a in 0..3 {
-        let x = p[a].max(0.0).min(grid.hi[a]);
-        let cell = (x as i32).min(grid.cell_hi[a]) as usize;
-        b[a] = (cell / FINE_CELL).min(grid.fine_dims[a] - 1);
-        let d = lead.step[a];
-        if d.abs() >= 1e-12 {
-            let lo = (b[a] * FINE_CELL) as f32;
-            let dist = if d > 0.0 { lo + FINE_CELL as f32 - p[a] } else { p[a] - lo };
-            k = k.min((dist - 1e-3) * inverse[a]);
+/// The leading lane of a packet marched together, its axes in the first three lanes of
+/// SSE vectors.
+struct Lead {
+    start: __m128,
+    step: __m128,
+    /// `1 / |step|` per axis.
+    inverse: __m128,
+    /// Axes along which the leader moves forward (a mask).
+    forward: __m128,
+    /// Axes along which it moves at all, `|step| ≥ 10⁻¹²` (a mask; false in lane 3).
+    moving: __m128,
+    hi: __m128,
+    cell_hi: __m128i,
+    last_block: __m128i,
+}
+
+impl Lead {
+    #[target_feature(enable = "avx2")]
+    fn new(grid: &super::SkipLanes, lane: &LaneIn) -> Lead {
+        let v = |v: Vec3| _mm_setr_ps(v.x, v.y, v.z, 0.0);
+        let step = v(lane.step);
+        let size = _mm_andnot_ps(_mm_set1_ps(-0.0), step);
+        let [hx, hy, hz] = grid.hi;
+        let [cx, cy, cz] = grid.cell_hi;
+        let [bx, by, bz] = grid.fine_dims.map(|n| n as i32 - 1);
+        Lead {
+            start: v(lane.start),
+            step,
+            inverse: _mm_div_ps(_mm_set1_ps(1.0), size),
+            forward: _mm_cmpgt_ps(step, _mm_setzero_ps()),
+            moving: _mm_and_ps(
+                _mm_cmpge_ps(size, _mm_set1_ps(1e-12)),
+                _mm_castsi128_ps(_mm_setr_epi32(-1, -1, -1, 0)),
+            ),
+            hi: _mm_setr_ps(hx, hy, hz, 0.0),
+            cell_hi: _mm_setr_epi32(cx, cy, cz, 0),
+            last_block: _mm_setr_epi32(bx, by, bz, 0),
         }
     }
+}
+
+/// The fine block of the leader's sample `s` — whether the packet can see it (its dilated
+/// range), and how many samples from `s` on the leader stays in it (at least 1) — the
+/// three-axis form of [`block_runs`] on the fine grid.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn packet_block(grid: &super::SkipLanes, lead: &Lead, s: u32) -> (bool, u32) {
+    const SHIFT: i32 = FINE_CELL.trailing_zeros() as i32;
+    const _: () = assert!(FINE_CELL.is_power_of_two());
+    let zero = _mm_setzero_ps();
+    let p = _mm_add_ps(lead.start, _mm_mul_ps(lead.step, _mm_set1_ps(s as f32)));
+    let x = _mm_min_ps(_mm_max_ps(p, zero), lead.hi);
+    let cell = _mm_min_epi32(_mm_cvttps_epi32(x), lead.cell_hi);
+    let b = _mm_min_epi32(_mm_srli_epi32::<SHIFT>(cell), lead.last_block);
+    // The samples that stay a thousandth of a voxel inside the exit face, per axis.
+    let lo = _mm_cvtepi32_ps(_mm_slli_epi32::<SHIFT>(b));
+    let ahead = _mm_sub_ps(_mm_add_ps(lo, _mm_set1_ps(FINE_CELL as f32)), p);
+    let dist = _mm_blendv_ps(_mm_sub_ps(p, lo), ahead, lead.forward);
+    let k = _mm_mul_ps(_mm_sub_ps(dist, _mm_set1_ps(1e-3)), lead.inverse);
+    let k = _mm_blendv_ps(_mm_set1_ps(f32::INFINITY), k, lead.moving);
+    let k = _mm_min_ps(k, _mm_movehl_ps(k, k));
+    let k = _mm_min_ss(k, _mm_shuffle_ps::<0b01>(k, k));
+    let k = _mm_min_ss(_mm_max_ss(k, zero), _mm_set_ss((1u32 << 30) as f32));
+    let run = _mm_cvttss_si32(k) as u32 + 1;
+    let [bx, by, bz] = [
+        _mm_cvtsi128_si32(b) as usize,
+        _mm_extract_epi32::<1>(b) as usize,
+        _mm_extract_epi32::<2>(b) as usize,
+    ];
     let d = grid.fine_dims;
-    let seen = grid.fine[b[0] + d[0] * (b[1] + d[1] * b[2])];
-    let k = k.clamp(0.0, (1u32 << 30) as f32);
-    (seen, k as u32 + 1)
+    (grid.fine[bx + d[0] * (by + d[1] * bz)], run)
 }
 
 /// The lanes' samples, skipping by the leader's fine blocks ([`together`]): a block the
@@ -306,7 +354,7 @@ unsafe fn march_together<L: Lanes>(
     max_count: u32,
     st: &mut Steps,
 ) {
-    let inverse = lead.step.abs().recip();
+    let lead = Lead::new(grid, lead);
     let mut s = 0u32;
     // The block after the current stretch, found while looking for the stretch's end.
     let mut ahead = None;
@@ -318,10 +366,10 @@ unsafe fn march_together<L: Lanes>(
         }
         // The stretch of blocks from s on that the packet sees alike (a visible one looked
         // ahead a little only, as its lanes may soon terminate).
-        let (seen, run) = ahead.take().unwrap_or_else(|| packet_block(grid, lead, inverse, s));
+        let (seen, run) = ahead.take().unwrap_or_else(|| packet_block(grid, &lead, s));
         let mut end = s + run.min(max_count - s);
         while end < max_count && (!seen || end - s < 32) {
-            let (next, run) = packet_block(grid, lead, inverse, end);
+            let (next, run) = packet_block(grid, &lead, end);
             if next != seen {
                 ahead = Some((next, run));
                 break;
