@@ -292,6 +292,29 @@ impl Camera {
         }
     }
 
+    /// For a parallel camera, the box `[x_min, y_min, x_max, y_max]` of the pixel
+    /// coordinates (as [`Camera::ray`] takes them) of the rays through `points` (world
+    /// space); `None` for a pinhole camera, or a parallel one whose image axes and direction
+    /// are not orthogonal. A ray whose pixel lies outside the box of a convex solid's
+    /// corners misses the solid.
+    pub fn parallel_footprint(&self, points: &[DVec3]) -> Option<[f64; 4]> {
+        let Kind::Parallel { corner, du, dv, dir } = &self.kind else {
+            return None;
+        };
+        let square = |v: &DVec3, w: &DVec3| v.dot(*w).abs() <= 1e-9 * v.length() * w.length();
+        if !(square(du, dv) && square(du, dir) && square(dv, dir)) {
+            return None;
+        }
+        let (u2, v2) = (du.length_squared(), dv.length_squared());
+        let mut out = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+        for p in points {
+            let r = *p - *corner;
+            let (x, y) = (r.dot(*du) / u2, r.dot(*dv) / v2);
+            out = [out[0].min(x), out[1].min(y), out[2].max(x), out[3].max(y)];
+        }
+        Some(out)
+    }
+
     /// The ray through the centre of pixel (x, y); row 0 is the top of the image.
     #[inline]
     pub fn ray(&self, x: usize, y: usize) -> Ray {
@@ -417,6 +440,27 @@ fn orbit_basis(orbit: &Orbit) -> (DVec3, DVec3) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn parallel_footprint_gives_back_the_pixels_of_points_on_their_rays() {
+        let g = Geometry::with_spacing([30, 20, 10], [1.0, 0.5, 2.0]).unwrap();
+        let orbit = Orbit { azimuth: 30.0, elevation: 20.0, ..Orbit::default() };
+        let cam = Camera::orbit(&g, &orbit, 64, 48).unwrap();
+        let points: Vec<DVec3> = [(3, 40), (60, 7), (17, 17)]
+            .iter()
+            .enumerate()
+            .map(|(i, &(x, y))| {
+                let r = cam.ray(x, y);
+                r.origin + (i as f64 * 7.5) * r.dir
+            })
+            .collect();
+        let [x0, y0, x1, y1] = cam.parallel_footprint(&points).unwrap();
+        for (got, want) in [(x0, 3.0), (y0, 7.0), (x1, 60.0), (y1, 40.0)] {
+            assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+        }
+        let pinhole = Orbit { projection: Projection::Perspective, ..orbit };
+        assert!(Camera::orbit(&g, &pinhole, 64, 48).unwrap().parallel_footprint(&points).is_none());
+    }
 
     #[test]
     fn axis_view_z_puts_pixel_centres_on_voxel_centres() {

@@ -139,7 +139,8 @@ fn packets_marched_together_match_the_scalar_path_bitwise() {
                 step: 1.9,
                 ..plain.clone()
             },
-            Projection::Perspective,
+            // (Orthographic: pixels away from the crop box's footprint skip the ray setup.)
+            Projection::Orthographic,
         ),
     ];
     for (what, settings, projection) in &cases {

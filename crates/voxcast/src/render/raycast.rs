@@ -692,6 +692,16 @@ impl RaySpace {
         }
     }
 
+    /// The corners of the kept box (the crop box, or the whole grid) in world space; clip
+    /// planes only cut it further.
+    pub fn kept_corners(&self) -> [DVec3; 8] {
+        let world_from_voxel = self.voxel_from_world.inverse();
+        std::array::from_fn(|c| {
+            let pick = |a: usize| if c >> a & 1 == 0 { self.lo[a] } else { self.hi[a] };
+            world_from_voxel * DVec3::new(pick(0), pick(1), pick(2)) + self.origin
+        })
+    }
+
     /// The ray's origin and direction in voxel space (t stays world distance).
     pub fn to_voxel(&self, ray: &Ray) -> (DVec3, DVec3) {
         (self.voxel_from_world * (ray.origin - self.origin), self.voxel_from_world * ray.dir)

@@ -321,15 +321,26 @@ fn render_typed<T: crate::volume::Voxel>(
         },
         border_gradient: &border,
     };
-    frame.march_tiles(|x0, y0, x1, y1| trace_tile(frame, &kernel, [x0, y0, x1, y1]))
+    // Pixels two or more away from the box of the kept corners' pixels miss the volume
+    // (as `clip_offset` finds): they skip the ray setup.
+    let hits = frame
+        .camera
+        .parallel_footprint(&frame.space.kept_corners())
+        .map(|[x0, y0, x1, y1]| [x0 - 2.0, y0 - 2.0, x1 + 2.0, y1 + 2.0]);
+    frame.march_tiles(|x0, y0, x1, y1| trace_tile(frame, &kernel, hits, [x0, y0, x1, y1]))
 }
 
 /// The pixels of one tile, row by row, and its counts.
 fn trace_tile(
     frame: &Frame<'_>,
     kernel: &Kernel<'_>,
+    hits: Option<[f64; 4]>,
     [x0, y0, x1, y1]: [usize; 4],
 ) -> (Vec<Vec4>, RenderStats) {
+    let misses = |x: usize, y: usize| {
+        let (x, y) = (x as f64, y as f64);
+        hits.is_some_and(|[a, b, c, d]| x < a || x > c || y < b || y > d)
+    };
     let background = frame.settings.background;
     let width = x1 - x0;
     let mut out = vec![Vec4::ZERO; width * (y1 - y0)];
@@ -356,38 +367,41 @@ fn trace_tile(
         }
         *lanes = [LaneIn::default(); LANES];
     };
-    // Packets of 4×2 pixels: neighbouring rays, so that they tend to share blocks.
-    let pixels = (y0..y1).step_by(PACKET_ROWS).flat_map(|ya| {
-        (x0..x1).step_by(LANES / PACKET_ROWS).flat_map(move |xa| {
-            (ya..(ya + PACKET_ROWS).min(y1))
-                .flat_map(move |y| (xa..(xa + LANES / PACKET_ROWS).min(x1)).map(move |x| (x, y)))
-        })
-    });
-    for (x, y) in pixels {
-        {
-            if !frame.lattice.selects(x, y) {
-                continue;
-            }
-            let slot = (y - y0) * width + (x - x0);
-            let ray = frame.camera.ray(x, y);
-            match frame.space.clip_offset(&ray, frame.jitter_at(x, y)) {
-                None => {
-                    let pixel = FrontToBack::new(kernel.threshold).finish(background);
-                    out[slot] = pixel;
-                    stats.add(&Traced { pixel, ..Traced::default() });
-                }
-                Some(segment) => {
-                    lanes[pending] = LaneIn {
-                        start: segment.start,
-                        step: segment.step,
-                        count: segment.count,
-                        light: -ray.dir.as_vec3(),
-                    };
-                    slots[pending] = slot;
-                    pending += 1;
-                    if pending == LANES {
-                        flush(&mut lanes, &slots, pending, &mut out, &mut stats);
-                        pending = 0;
+    // Packets of 4×2 pixels: neighbouring rays, so that they tend to share blocks. (Plain
+    // loops: a chain of flat_maps costs a few per cent of a frame here.)
+    const COLUMNS: usize = LANES / PACKET_ROWS;
+    for ya in (y0..y1).step_by(PACKET_ROWS) {
+        for xa in (x0..x1).step_by(COLUMNS) {
+            for y in ya..(ya + PACKET_ROWS).min(y1) {
+                for x in xa..(xa + COLUMNS).min(x1) {
+                    if !frame.lattice.selects(x, y) {
+                        continue;
+                    }
+                    let slot = (y - y0) * width + (x - x0);
+                    let traced = (!misses(x, y)).then(|| frame.camera.ray(x, y)).and_then(|ray| {
+                        let segment = frame.space.clip_offset(&ray, frame.jitter_at(x, y))?;
+                        Some((segment, ray))
+                    });
+                    match traced {
+                        None => {
+                            let pixel = FrontToBack::new(kernel.threshold).finish(background);
+                            out[slot] = pixel;
+                            stats.add(&Traced { pixel, ..Traced::default() });
+                        }
+                        Some((segment, ray)) => {
+                            lanes[pending] = LaneIn {
+                                start: segment.start,
+                                step: segment.step,
+                                count: segment.count,
+                                light: -ray.dir.as_vec3(),
+                            };
+                            slots[pending] = slot;
+                            pending += 1;
+                            if pending == LANES {
+                                flush(&mut lanes, &slots, pending, &mut out, &mut stats);
+                                pending = 0;
+                            }
+                        }
                     }
                 }
             }
