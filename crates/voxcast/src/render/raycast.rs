@@ -102,9 +102,12 @@ pub(super) fn render_lattice(
     // Only DVR corrects opacity for the step; the others show the TF's own opacity.
     let exponent = if settings.mode.uses_raw_opacity() { 1.0 } else { step / unit };
     let lut = TransferLut::for_range(tf, range.min, range.max, volume.voxel_type(), exponent);
+    let space = RaySpace::new(geometry, step, &settings.clip);
+    let hits = hit_box(camera, &space);
     let frame = Frame {
         camera,
-        space: RaySpace::new(geometry, step, &settings.clip),
+        space,
+        hits,
         settings,
         volume,
         tf,
@@ -120,10 +123,20 @@ pub(super) fn render_lattice(
     with_voxels!(volume.data(), v => frame.with_filter(VoxelGrid::new(v, geometry)))
 }
 
+/// Orthographic views: the box of pixel coordinates outside which every ray misses the
+/// kept box — the box of its corners' pixels, two pixels wider on every side.
+fn hit_box(camera: &Camera, space: &RaySpace) -> Option<[f64; 4]> {
+    camera
+        .parallel_footprint(&space.kept_corners())
+        .map(|[x0, y0, x1, y1]| [x0 - 2.0, y0 - 2.0, x1 + 2.0, y1 + 2.0])
+}
+
 /// One frame's fixed inputs, while the generic parts are chosen.
 pub(super) struct Frame<'a> {
     pub camera: &'a Camera,
     pub space: RaySpace,
+    /// Orthographic views: the box of pixel coordinates outside which rays miss the kept box.
+    hits: Option<[f64; 4]>,
     pub settings: &'a RenderSettings,
     pub volume: &'a Volume,
     pub tf: &'a TransferFunction,
@@ -439,6 +452,14 @@ impl Frame<'_> {
             }
             (out, stats)
         })
+    }
+
+    /// True when the ray of pixel (x, y) certainly misses the kept box: orthographic views,
+    /// two pixels or more outside the box of its corners' pixels (ray packets skip their
+    /// ray setup).
+    pub(super) fn misses(&self, x: usize, y: usize) -> bool {
+        let (x, y) = (x as f64, y as f64);
+        self.hits.is_some_and(|[a, b, c, d]| x < a || x > c || y < b || y > d)
     }
 
     /// The jitter fraction of pixel (x, y): zero unless jitter is on.
@@ -758,5 +779,51 @@ impl RaySpace {
             step: (d * self.step).as_vec3(),
             count: count.min(u32::MAX as f64) as u32,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Orbit;
+    use crate::render::CropBox;
+
+    #[test]
+    fn rays_outside_the_hit_box_miss_the_kept_box() {
+        let rotated = Geometry::with_spacing([23, 17, 9], [1.0, 0.5, 2.0])
+            .unwrap()
+            .with_direction([[0.6, -0.8, 0.0], [0.64, 0.48, 0.6], [-0.48, -0.36, 0.8]])
+            .unwrap();
+        let crop = Clip {
+            crop: Some(CropBox { lo: [3.0, 2.5, 1.0], hi: [12.0, 16.0, 6.5] }),
+            planes: vec![],
+        };
+        for (geometry, clip) in [
+            (Geometry::new([40, 30, 20]).unwrap(), Clip::default()),
+            (rotated.clone(), Clip::default()),
+            (rotated, crop),
+        ] {
+            let space = RaySpace::new(&geometry, 0.5, &clip);
+            for azimuth in [0.0, 30.0, 137.0, 250.0] {
+                let orbit = Orbit { azimuth, elevation: 20.0, ..Orbit::default() };
+                let camera = Camera::orbit(&geometry, &orbit, 96, 80).unwrap();
+                let hits = hit_box(&camera, &space).expect("orthographic");
+                let (mut outside, mut hit) = (0, 0);
+                for y in 0..80 {
+                    for x in 0..96 {
+                        let (fx, fy) = (x as f64, y as f64);
+                        let clipped = space.clip(&camera.ray(x, y));
+                        hit += usize::from(clipped.is_some());
+                        if fx < hits[0] || fx > hits[2] || fy < hits[1] || fy > hits[3] {
+                            outside += 1;
+                            assert!(clipped.is_none(), "pixel ({x}, {y}) hits, azimuth {azimuth}");
+                        }
+                    }
+                }
+                assert!(outside > 0 && hit > 0, "azimuth {azimuth}: {outside} outside, {hit} hit");
+            }
+            let orbit = Orbit { projection: CameraProjection::Perspective, ..Orbit::default() };
+            assert!(hit_box(&Camera::orbit(&geometry, &orbit, 96, 80).unwrap(), &space).is_none());
+        }
     }
 }

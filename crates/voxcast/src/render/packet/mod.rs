@@ -321,26 +321,15 @@ fn render_typed<T: crate::volume::Voxel>(
         },
         border_gradient: &border,
     };
-    // Pixels two or more away from the box of the kept corners' pixels miss the volume
-    // (as `clip_offset` finds): they skip the ray setup.
-    let hits = frame
-        .camera
-        .parallel_footprint(&frame.space.kept_corners())
-        .map(|[x0, y0, x1, y1]| [x0 - 2.0, y0 - 2.0, x1 + 2.0, y1 + 2.0]);
-    frame.march_tiles(|x0, y0, x1, y1| trace_tile(frame, &kernel, hits, [x0, y0, x1, y1]))
+    frame.march_tiles(|x0, y0, x1, y1| trace_tile(frame, &kernel, [x0, y0, x1, y1]))
 }
 
 /// The pixels of one tile, row by row, and its counts.
 fn trace_tile(
     frame: &Frame<'_>,
     kernel: &Kernel<'_>,
-    hits: Option<[f64; 4]>,
     [x0, y0, x1, y1]: [usize; 4],
 ) -> (Vec<Vec4>, RenderStats) {
-    let misses = |x: usize, y: usize| {
-        let (x, y) = (x as f64, y as f64);
-        hits.is_some_and(|[a, b, c, d]| x < a || x > c || y < b || y > d)
-    };
     let background = frame.settings.background;
     let width = x1 - x0;
     let mut out = vec![Vec4::ZERO; width * (y1 - y0)];
@@ -378,10 +367,12 @@ fn trace_tile(
                         continue;
                     }
                     let slot = (y - y0) * width + (x - x0);
-                    let traced = (!misses(x, y)).then(|| frame.camera.ray(x, y)).and_then(|ray| {
-                        let segment = frame.space.clip_offset(&ray, frame.jitter_at(x, y))?;
-                        Some((segment, ray))
-                    });
+                    // (A pixel the view certainly misses skips the ray setup.)
+                    let traced =
+                        (!frame.misses(x, y)).then(|| frame.camera.ray(x, y)).and_then(|ray| {
+                            let segment = frame.space.clip_offset(&ray, frame.jitter_at(x, y))?;
+                            Some((segment, ray))
+                        });
                     match traced {
                         None => {
                             let pixel = FrontToBack::new(kernel.threshold).finish(background);
