@@ -111,9 +111,10 @@ fn packets_match_the_scalar_path_bitwise() {
 
 #[test]
 fn packets_marched_together_match_the_scalar_path_bitwise() {
-    // At about a voxel per pixel or less, most packets' rays stay within a fine block of one
-    // another and skip by one ray's blocks (the packet's "together" walk); at the coarser
-    // sizes above, most packets skip lane by lane. Both must give the scalar pixels.
+    // At 150 pixels a 4×2 packet spans about 1.5 voxels, so packets whose rays enter close
+    // together skip by one ray's blocks (the packet's "together" walk); at the coarser sizes
+    // above, a packet spans more than a fine block and skips lane by lane. Both must give the
+    // scalar pixels.
     let (volume, tf) = ml(40, VoxelType::U8);
     let plain = RenderSettings::default();
     let cases: Vec<(&str, RenderSettings, Projection)> = vec![

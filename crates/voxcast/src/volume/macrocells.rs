@@ -27,9 +27,7 @@ pub struct Macrocells {
 impl Macrocells {
     /// Scans `volume` once.
     pub fn build(volume: &Volume) -> Macrocells {
-        let n = volume.dims();
-        let dims = n.map(|n| n.saturating_sub(1).div_ceil(MACROCELL).max(1));
-        let ranges = with_voxels!(volume.data(), v => block_ranges(v, n, dims, MACROCELL));
+        let (dims, ranges) = scan(volume, MACROCELL);
         let dilated = dilate(&ranges, dims);
         Macrocells { dims, ranges, dilated }
     }
@@ -73,9 +71,7 @@ pub struct FineCells {
 impl FineCells {
     /// Scans `volume` once.
     pub fn build(volume: &Volume) -> FineCells {
-        let n = volume.dims();
-        let dims = n.map(|n| n.saturating_sub(1).div_ceil(FINE_CELL).max(1));
-        let ranges = with_voxels!(volume.data(), v => block_ranges(v, n, dims, FINE_CELL));
+        let (dims, ranges) = scan(volume, FINE_CELL);
         FineCells { dims, dilated: dilate(&ranges, dims) }
     }
 
@@ -88,6 +84,13 @@ impl FineCells {
     pub fn dilated_ranges(&self) -> &[[f32; 2]] {
         &self.dilated
     }
+}
+
+/// Blocks of `size`³ cells per axis, and the value range of each (x fastest).
+fn scan(volume: &Volume, size: usize) -> ([usize; 3], Vec<[f32; 2]>) {
+    let n = volume.dims();
+    let dims = n.map(|n| n.saturating_sub(1).div_ceil(size).max(1));
+    (dims, with_voxels!(volume.data(), v => block_ranges(v, n, dims, size)))
 }
 
 fn block_ranges<T: Voxel>(v: &[T], n: [usize; 3], dims: [usize; 3], size: usize) -> Vec<[f32; 2]> {

@@ -7,7 +7,7 @@
 //! compare the two). Rays are grouped eight by eight in a tile's pixel order; each lane keeps
 //! its own clipped segment, jitter, light direction and termination. Empty-space skipping
 //! comes in two forms. Where every lane's sample of an index lies within
-//! [`crate::volume::FINE_CELL`] voxels of the leading lane's (most packets at a voxel per
+//! [`crate::volume::FINE_CELL`] voxels of the leading lane's (typical at a voxel per
 //! pixel or finer), the packet walks the leader's fine blocks, whose ranges are dilated by
 //! one block, so one decision covers all eight rays. Elsewhere each lane takes the scalar
 //! path's macrocell decision, and the packet leaps when no running lane is in a visible
@@ -298,17 +298,16 @@ fn render_typed<T: crate::volume::Voxel>(
     let border = |p: Vec3| sampler.axis_gradient(p);
     let lut = frame.lut;
     let settings = frame.settings;
+    let visible = |r: [f32; 2]| lut.any_visible(r[0], r[1], 0);
     let kernel = Kernel {
         avx2,
         voxels,
         grid: GridLanes::of(&grid),
         lut: LutLanes::new(lut),
         skip: frame
-            .skip_grid(false, |r| lut.any_visible(r[0], r[1], 0))
+            .skip_grid(false, visible)
             // (The grid exists only with skipping on: the adaptive step takes the scalar path.)
-            .map(|g| {
-                SkipLanes::new(&g, &frame.volume.fine_cells(), |r| lut.any_visible(r[0], r[1], 0))
-            }),
+            .map(|g| SkipLanes::new(&g, &frame.volume.fine_cells(), visible)),
         shading: settings.shading.map(|phong| Shading {
             phong,
             world: frame.world_gradient().0,
