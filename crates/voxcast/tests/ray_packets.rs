@@ -111,10 +111,10 @@ fn packets_match_the_scalar_path_bitwise() {
 
 #[test]
 fn packets_marched_together_match_the_scalar_path_bitwise() {
-    // At 150 pixels a 4×2 packet spans about 1.5 voxels, so packets whose rays enter close
-    // together skip by one ray's blocks (the packet's "together" walk); at the coarser sizes
-    // above, a packet spans more than a fine block and skips lane by lane. Both must give the
-    // scalar pixels.
+    // At 400, 150 and 90 pixels a 4×2 packet spans about 0.5, 1.5 and 2.3 voxels, so
+    // packets whose rays enter close together skip by one leading ray's blocks (the packet's
+    // "together" walk) at each margin, narrowest first; at the coarser sizes above, a packet
+    // spans more than a fine block and skips lane by lane. All must give the scalar pixels.
     let (volume, tf) = ml(40, VoxelType::U8);
     let plain = RenderSettings::default();
     let cases: Vec<(&str, RenderSettings, Projection)> = vec![
@@ -145,9 +145,10 @@ fn packets_marched_together_match_the_scalar_path_bitwise() {
         ),
     ];
     for (what, settings, projection) in &cases {
-        for azimuth in [30.0, 137.0] {
-            let cam = camera(&volume, azimuth, *projection, 150);
-            same_as_scalar(&format!("{what}, azimuth {azimuth}"), &volume, &cam, &tf, settings);
+        for (azimuth, size) in [(30.0, 150), (137.0, 150), (30.0, 400), (250.0, 90)] {
+            let cam = camera(&volume, azimuth, *projection, size);
+            let case = format!("{what}, azimuth {azimuth}, {size} px");
+            same_as_scalar(&case, &volume, &cam, &tf, settings);
         }
     }
 }

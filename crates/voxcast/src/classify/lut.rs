@@ -144,8 +144,8 @@ impl TransferLut {
             return self.entries[0].w > 0.0;
         }
         let index = |v: f32| ((v - self.lo) * self.scale).max(0.0).min(self.last as f32);
-        let a = (index(lo).floor() as usize).saturating_sub(margin);
-        let b = (index(hi).ceil() as usize + margin).min(self.last);
+        let a = floor_index(index(lo)).saturating_sub(margin);
+        let b = (ceil_index(index(hi)) + margin).min(self.last);
         self.visible_before[b + 1] > self.visible_before[a]
     }
 
@@ -155,7 +155,7 @@ impl TransferLut {
             return self.entries[0].w;
         }
         let index = |v: f32| ((v - self.lo) * self.scale).max(0.0).min(self.last as f32);
-        let (a, b) = (index(lo).floor() as usize, (index(hi).ceil() as usize).min(self.last));
+        let (a, b) = (floor_index(index(lo)), ceil_index(index(hi)).min(self.last));
         let entry_max = |r: std::ops::RangeInclusive<usize>| {
             self.entries[r].iter().map(|e| e.w).fold(0.0, f32::max)
         };
@@ -171,6 +171,18 @@ impl TransferLut {
     pub fn is_invisible(&self) -> bool {
         self.entries.iter().all(|e| e.w <= 0.0)
     }
+}
+
+/// `⌊x⌋` of a table position (non-negative and finite), without a call to `floorf`: the
+/// truncation is the floor there.
+fn floor_index(x: f32) -> usize {
+    x as usize
+}
+
+/// `⌈x⌉` of a table position (non-negative and finite, below 2²⁴, so exact in f32).
+fn ceil_index(x: f32) -> usize {
+    let t = x as usize;
+    t + usize::from((t as f32) < x)
 }
 
 #[cfg(test)]

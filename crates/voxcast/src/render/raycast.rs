@@ -683,13 +683,13 @@ pub struct Segment {
 /// Maps world rays into voxel space and clips them to the kept part of the volume.
 #[derive(Debug, Clone)]
 pub struct RaySpace {
-    voxel_from_world: DMat3,
-    origin: DVec3,
-    lo: DVec3,
-    hi: DVec3,
+    pub(super) voxel_from_world: DMat3,
+    pub(super) origin: DVec3,
+    pub(super) lo: DVec3,
+    pub(super) hi: DVec3,
     /// Clip planes in voxel space: keep `n·v ≥ d`.
-    planes: Vec<(DVec3, f64)>,
-    step: f64,
+    pub(super) planes: Vec<(DVec3, f64)>,
+    pub(super) step: f64,
 }
 
 impl RaySpace {

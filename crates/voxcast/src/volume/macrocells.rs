@@ -58,21 +58,30 @@ impl Macrocells {
 /// Cells per side of a fine block ([`FineCells`]).
 pub const FINE_CELL: usize = 4;
 
-/// Value ranges per block of [`FINE_CELL`]³ cells, laid out as [`Macrocells`] are, dilated
-/// by one block: a block's range bounds the trilinear values of every cell whose
-/// coordinates differ from one of the block's cells by at most [`FINE_CELL`] per axis. Ray
-/// packets whose rays stay that close decide on one ray's block for all of them.
+/// The margins, in voxels, that [`FineCells`] widens its blocks by, narrowest first (the
+/// widest is a whole block).
+pub const FINE_MARGINS: [usize; 3] = [1, 2, FINE_CELL];
+
+/// Value ranges per block of [`FINE_CELL`]³ cells, laid out as [`Macrocells`] are, each
+/// widened by every margin m of [`FINE_MARGINS`]: block b's range at margin m holds the
+/// voxels `FINE_CELL·b − m … FINE_CELL·(b + 1) + m` per axis (within the grid), so it bounds
+/// the trilinear values of every cell whose coordinates differ from one of the block's
+/// cells by at most m per axis. Ray packets whose rays stay that close decide on one ray's
+/// block for all of them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FineCells {
     dims: [usize; 3],
-    dilated: Vec<[f32; 2]>,
+    widened: [Vec<[f32; 2]>; FINE_MARGINS.len()],
 }
 
 impl FineCells {
-    /// Scans `volume` once.
+    /// Scans `volume` once per margin.
     pub fn build(volume: &Volume) -> FineCells {
-        let (dims, ranges) = scan(volume, FINE_CELL);
-        FineCells { dims, dilated: dilate(&ranges, dims) }
+        let n = volume.dims();
+        let dims = block_dims(n, FINE_CELL);
+        let widened = FINE_MARGINS
+            .map(|m| with_voxels!(volume.data(), v => widened_ranges(v, n, dims, FINE_CELL, m)));
+        FineCells { dims, widened }
     }
 
     /// Blocks per axis.
@@ -80,46 +89,70 @@ impl FineCells {
         self.dims
     }
 
-    /// `[min, max]` over each block and its 26 neighbours, x fastest.
-    pub fn dilated_ranges(&self) -> &[[f32; 2]] {
-        &self.dilated
+    /// `[min, max]` over each block widened by `FINE_MARGINS[level]` voxels, x fastest.
+    pub fn widened_ranges(&self, level: usize) -> &[[f32; 2]] {
+        &self.widened[level]
     }
+}
+
+/// Blocks of `size`³ cells per axis of a grid of `n` voxels.
+fn block_dims(n: [usize; 3], size: usize) -> [usize; 3] {
+    n.map(|n| n.saturating_sub(1).div_ceil(size).max(1))
+}
+
+/// The range of the voxels `size·b − margin … size·(b + 1) + margin` (within the grid) of
+/// every block b, x fastest: per slab of blocks along z, the rows' ranges over each block's
+/// x span first, then those over each block's y span.
+fn widened_ranges<T: Voxel>(
+    v: &[T],
+    n: [usize; 3],
+    [mx, my, mz]: [usize; 3],
+    size: usize,
+    margin: usize,
+) -> Vec<[f32; 2]> {
+    const EMPTY: [f32; 2] = [f32::INFINITY, f32::NEG_INFINITY];
+    let span = |b: usize, axis: usize| {
+        (b * size).saturating_sub(margin)..=((b + 1) * size + margin).min(n[axis] - 1)
+    };
+    let union = |r: [f32; 2], s: [f32; 2]| [r[0].min(s[0]), r[1].max(s[1])];
+    let slabs: Vec<Vec<[f32; 2]>> = (0..mz)
+        .into_par_iter()
+        .map(|c| {
+            // rows[a + mx·j]: voxel row j over block a's x span, through the slab's slices.
+            let mut rows = vec![EMPTY; mx * n[1]];
+            for k in span(c, 2) {
+                for j in 0..n[1] {
+                    let row = &v[n[0] * (j + n[1] * k)..][..n[0]];
+                    for a in 0..mx {
+                        let r = &mut rows[a + mx * j];
+                        for x in &row[span(a, 0)] {
+                            let x = x.to_f32();
+                            // A NaN voxel: the block is never empty.
+                            *r = if x.is_nan() {
+                                [f32::NEG_INFINITY, f32::INFINITY]
+                            } else {
+                                union(*r, [x, x])
+                            };
+                        }
+                    }
+                }
+            }
+            let rows = &rows;
+            (0..my)
+                .flat_map(|b| {
+                    (0..mx).map(move |a| span(b, 1).fold(EMPTY, |r, j| union(r, rows[a + mx * j])))
+                })
+                .collect()
+        })
+        .collect();
+    slabs.concat()
 }
 
 /// Blocks of `size`³ cells per axis, and the value range of each (x fastest).
 fn scan(volume: &Volume, size: usize) -> ([usize; 3], Vec<[f32; 2]>) {
     let n = volume.dims();
-    let dims = n.map(|n| n.saturating_sub(1).div_ceil(size).max(1));
-    (dims, with_voxels!(volume.data(), v => block_ranges(v, n, dims, size)))
-}
-
-fn block_ranges<T: Voxel>(v: &[T], n: [usize; 3], dims: [usize; 3], size: usize) -> Vec<[f32; 2]> {
-    let [mx, my, mz] = dims;
-    let voxels = |m: usize, axis: usize| {
-        let lo = m * size;
-        lo..=((m + 1) * size).min(n[axis] - 1)
-    };
-    (0..mx * my * mz)
-        .into_par_iter()
-        .map(|m| {
-            let (a, b, c) = (m % mx, (m / mx) % my, m / (mx * my));
-            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-            for k in voxels(c, 2) {
-                for j in voxels(b, 1) {
-                    let row = n[0] * (j + n[1] * k);
-                    for x in &v[row + *voxels(a, 0).start()..=row + *voxels(a, 0).end()] {
-                        let x = x.to_f32();
-                        if x.is_nan() {
-                            return [f32::NEG_INFINITY, f32::INFINITY];
-                        }
-                        lo = lo.min(x);
-                        hi = hi.max(x);
-                    }
-                }
-            }
-            [lo, hi]
-        })
-        .collect()
+    let dims = block_dims(n, size);
+    (dims, with_voxels!(volume.data(), v => widened_ranges(v, n, dims, size, 0)))
 }
 
 fn dilate(ranges: &[[f32; 2]], [mx, my, mz]: [usize; 3]) -> Vec<[f32; 2]> {
@@ -163,17 +196,56 @@ mod tests {
     }
 
     #[test]
-    fn fine_ranges_cover_the_neighbouring_blocks() {
+    fn fine_ranges_cover_their_blocks_widened_by_each_margin() {
         let g = Geometry::new([20, 9, 1]).unwrap();
         let v = Volume::from_fn(g, VoxelType::F32, |i, j, _| (i * 10 + j) as f32);
         let f = FineCells::build(&v);
         // 19 cells along x → 5 blocks of 4; 8 along y → 2; one voxel along z → 1.
         assert_eq!(f.dims(), [5, 2, 1]);
-        // Block (1, 0) holds voxels 4…8 along x and 0…4 along y; with its neighbours,
-        // 0…12 and 0…8.
-        assert_eq!(f.dilated_ranges()[1], [0.0, 128.0]);
-        // Block (4, 1): voxels 16…19 and 4…8; with its neighbours, 12…19 and 0…8.
-        assert_eq!(f.dilated_ranges()[9], [120.0, 198.0]);
+        assert_eq!(FINE_MARGINS, [1, 2, 4]);
+        // Block (1, 0) holds voxels 4…8 along x and 0…4 along y; widened by 1: 3…9, 0…5.
+        assert_eq!(f.widened_ranges(0)[1], [30.0, 95.0]);
+        // By 2: 2…10 and 0…6; by a block: 0…12 and 0…8.
+        assert_eq!(f.widened_ranges(1)[1], [20.0, 106.0]);
+        assert_eq!(f.widened_ranges(2)[1], [0.0, 128.0]);
+        // Block (4, 1): voxels 16…19 and 4…8; widened by 1, 15…19 and 3…8; by a block,
+        // 12…19 and 0…8.
+        assert_eq!(f.widened_ranges(0)[9], [153.0, 198.0]);
+        assert_eq!(f.widened_ranges(2)[9], [120.0, 198.0]);
+    }
+
+    #[test]
+    fn fine_ranges_equal_a_brute_force_scan() {
+        let n = [11, 14, 9];
+        let value =
+            |i: usize, j: usize, k: usize| ((i * 7919 + j * 104_729 + k * 1_299_709) % 251) as f32;
+        let v = Volume::from_fn(Geometry::new(n).unwrap(), VoxelType::F32, value);
+        let f = FineCells::build(&v);
+        let [mx, my, mz] = f.dims();
+        assert_eq!(f.dims(), [3, 4, 2]);
+        for (level, &m) in FINE_MARGINS.iter().enumerate() {
+            for c in 0..mz {
+                for b in 0..my {
+                    for a in 0..mx {
+                        let span = |b: usize, axis: usize| {
+                            (b * FINE_CELL).saturating_sub(m)
+                                ..=((b + 1) * FINE_CELL + m).min(n[axis] - 1)
+                        };
+                        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+                        for k in span(c, 2) {
+                            for j in span(b, 1) {
+                                for i in span(a, 0) {
+                                    lo = lo.min(value(i, j, k));
+                                    hi = hi.max(value(i, j, k));
+                                }
+                            }
+                        }
+                        let got = f.widened_ranges(level)[a + mx * (b + my * c)];
+                        assert_eq!(got, [lo, hi], "margin {m}, block ({a}, {b}, {c})");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
@@ -183,5 +255,9 @@ mod tests {
         voxels[13] = f32::NAN;
         let v = Volume::new(g, VoxelData::F32(voxels)).unwrap();
         assert_eq!(Macrocells::build(&v).ranges()[0], [f32::NEG_INFINITY, f32::INFINITY]);
+        let fine = FineCells::build(&v);
+        for level in 0..FINE_MARGINS.len() {
+            assert_eq!(fine.widened_ranges(level)[0], [f32::NEG_INFINITY, f32::INFINITY]);
+        }
     }
 }

@@ -23,7 +23,7 @@ use glam::Vec3;
 
 use super::{Avx2, GridLanes, Kernel, LaneIn, LaneOut, LANES};
 use crate::composite::Extreme;
-use crate::volume::{FINE_CELL, MACROCELL};
+use crate::volume::{FINE_CELL, FINE_MARGINS, MACROCELL};
 
 /// A vector of eight f32.
 type F = __m256;
@@ -230,8 +230,9 @@ unsafe fn trace_lanes<L: Lanes>(
     let together = kernel.skip.as_ref().and_then(|g| Some((g, together(lanes, max_count)?)));
     // SAFETY (both): AVX2 present and `data` as the contract says.
     match together {
-        Some((grid, lead)) => unsafe {
-            march_together::<L>(kernel, data, &rays, grid, &lanes[lead], max_count, &mut st)
+        Some((grid, (lead, level))) => unsafe {
+            let seen = &grid.fine[level];
+            march_together::<L>(kernel, data, &rays, grid, seen, &lead, max_count, &mut st)
         },
         None => unsafe { march_apart::<L>(kernel, data, &rays, max_count, &mut st) },
     }
@@ -247,99 +248,103 @@ unsafe fn trace_lanes<L: Lanes>(
     })
 }
 
-/// The lane that leads a packet marched together, when every lane's sample of any index
-/// stays within [`FINE_CELL`] voxels (per axis, with room for rounding) of the leading
-/// lane's: `|Δstart| + n·|Δstep|` over the packet's `n` samples. The leader is a lane with
-/// the most samples, so its samples lie on its segment, inside the grid.
-fn together(lanes: &[LaneIn; LANES], max_count: u32) -> Option<usize> {
-    let lead = lanes.iter().position(|l| l.count == max_count)?;
-    let (a, n) = (&lanes[lead], max_count as f32);
-    let reach = lanes
-        .iter()
-        .filter(|l| l.count > 0)
-        .map(|l| ((l.start - a.start).abs() + (l.step - a.step).abs() * n).max_element())
+/// How a packet can march together: a leading ray — the centre of the running lanes'
+/// bounds on their starts and on their steps — and the narrowest level of
+/// [`FINE_MARGINS`] that holds, per axis and with room for rounding, every lane's sample
+/// of any index within the margin of the leader's: `|Δstart| + n·|Δstep|` over the
+/// packet's `n` samples. `None` when no margin is wide enough (or no lane runs).
+fn together(lanes: &[LaneIn; LANES], max_count: u32) -> Option<(LaneIn, usize)> {
+    let live = || lanes.iter().filter(|l| l.count > 0);
+    let bounds = |f: fn(&LaneIn) -> Vec3| {
+        live()
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), l| (lo.min(f(l)), hi.max(f(l))))
+    };
+    let ((s0, s1), (d0, d1)) = (bounds(|l| l.start), bounds(|l| l.step));
+    let lead = LaneIn {
+        start: (s0 + s1) * 0.5,
+        step: (d0 + d1) * 0.5,
+        count: max_count,
+        light: Vec3::ZERO,
+    };
+    let n = max_count as f32;
+    let reach = live()
+        .map(|l| ((l.start - lead.start).abs() + (l.step - lead.step).abs() * n).max_element())
         .fold(0.0f32, f32::max);
-    // Below FINE_CELL: the cells' lower corners then differ by at most FINE_CELL per axis,
-    // so each lane's cell lies in the leader's block or a neighbour.
-    (reach <= FINE_CELL as f32 - 1e-2).then_some(lead)
+    // Below the margin m: the cells' lower corners then differ by at most m per axis, so
+    // each lane's cell reads voxels within m of the leader's block. (The leader's samples
+    // may leave the grid: clamped, as the lanes' are, they stay as close.)
+    let level = FINE_MARGINS.iter().position(|&m| reach <= m as f32 - 1e-2)?;
+    (max_count > 0).then_some((lead, level))
 }
 
-/// The leading lane of a packet marched together, its axes in the first three lanes of
-/// SSE vectors.
-struct Lead {
-    start: __m128,
-    step: __m128,
-    /// `1 / |step|` per axis.
-    inverse: __m128,
-    /// Axes along which the leader moves forward (a mask).
-    forward: __m128,
-    /// Axes along which it moves at all, `|step| ≥ 10⁻¹²` (a mask; false in lane 3).
-    moving: __m128,
-    hi: __m128,
-    cell_hi: __m128i,
-    last_block: __m128i,
+/// The leading ray of a packet marched together, in AVX2 lanes, with the fine grid's bounds.
+struct Lead<'a> {
+    start: [F; 3],
+    step: [F; 3],
+    hi: [F; 3],
+    cell_hi: [I; 3],
+    last_block: [I; 3],
+    /// Blocks per row and per slice of the fine grid.
+    rows: [I; 2],
+    /// Per fine block, non-zero where the packet can see it (padded, see `SkipLanes::fine`).
+    seen: &'a [u8],
 }
 
-impl Lead {
+impl<'a> Lead<'a> {
     #[target_feature(enable = "avx2")]
-    fn new(grid: &super::SkipLanes, lane: &LaneIn) -> Lead {
-        let v = |v: Vec3| _mm_setr_ps(v.x, v.y, v.z, 0.0);
-        let step = v(lane.step);
-        let size = _mm_andnot_ps(_mm_set1_ps(-0.0), step);
-        let [hx, hy, hz] = grid.hi;
-        let [cx, cy, cz] = grid.cell_hi;
-        let [bx, by, bz] = grid.fine_dims.map(|n| n as i32 - 1);
+    fn new(grid: &super::SkipLanes, seen: &'a [u8], lane: &LaneIn) -> Self {
+        let [dx, dy, _] = grid.fine_dims.map(|n| n as i32);
         Lead {
-            start: v(lane.start),
-            step,
-            inverse: _mm_div_ps(_mm_set1_ps(1.0), size),
-            forward: _mm_cmpgt_ps(step, _mm_setzero_ps()),
-            moving: _mm_and_ps(
-                _mm_cmpge_ps(size, _mm_set1_ps(1e-12)),
-                _mm_castsi128_ps(_mm_setr_epi32(-1, -1, -1, 0)),
-            ),
-            hi: _mm_setr_ps(hx, hy, hz, 0.0),
-            cell_hi: _mm_setr_epi32(cx, cy, cz, 0),
-            last_block: _mm_setr_epi32(bx, by, bz, 0),
+            start: [0, 1, 2].map(|a| splat(lane.start[a])),
+            step: [0, 1, 2].map(|a| splat(lane.step[a])),
+            hi: grid.hi.map(|h| splat(h)),
+            cell_hi: grid.cell_hi.map(|c| _mm256_set1_epi32(c)),
+            last_block: grid.fine_dims.map(|n| _mm256_set1_epi32(n as i32 - 1)),
+            rows: [_mm256_set1_epi32(dx), _mm256_set1_epi32(dx * dy)],
+            seen,
         }
+    }
+
+    /// Bit k set where the fine block of the leader's sample `s + k` (`k < 8`, its
+    /// position computed as the lanes compute theirs, clamped as they are) is one the
+    /// packet can see.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn seen8(&self, s: u32) -> u32 {
+        const SHIFT: i32 = FINE_CELL.trailing_zeros() as i32;
+        const _: () = assert!(FINE_CELL.is_power_of_two());
+        let zero = _mm256_setzero_ps();
+        let index = _mm256_add_epi32(
+            _mm256_set1_epi32(s as i32),
+            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+        );
+        let t = _mm256_cvtepi32_ps(index);
+        let b = [0, 1, 2].map(|a| {
+            let p = _mm256_add_ps(self.start[a], _mm256_mul_ps(self.step[a], t));
+            let x = _mm256_min_ps(_mm256_max_ps(p, zero), self.hi[a]);
+            let cell = _mm256_min_epi32(_mm256_cvttps_epi32(x), self.cell_hi[a]);
+            _mm256_min_epi32(_mm256_srli_epi32::<SHIFT>(cell), self.last_block[a])
+        });
+        let block = _mm256_add_epi32(
+            b[0],
+            _mm256_add_epi32(
+                _mm256_mullo_epi32(b[1], self.rows[0]),
+                _mm256_mullo_epi32(b[2], self.rows[1]),
+            ),
+        );
+        // SAFETY: every block coordinate is clamped to the grid, so each lane reads bytes
+        // block … block + 3 of a table that holds one byte per block and three more.
+        let g = unsafe { _mm256_i32gather_epi32::<1>(self.seen.as_ptr().cast(), block) };
+        let seen = _mm256_and_si256(g, _mm256_set1_epi32(0xff));
+        let unseen = _mm256_cmpeq_epi32(seen, _mm256_setzero_si256());
+        !(_mm256_movemask_ps(_mm256_castsi256_ps(unseen)) as u32) & 0xff
     }
 }
 
-/// The fine block of the leader's sample `s` — whether the packet can see it (its dilated
-/// range), and how many samples from `s` on the leader stays in it (at least 1) — the
-/// three-axis form of [`block_runs`] on the fine grid.
-#[target_feature(enable = "avx2")]
-#[inline]
-fn packet_block(grid: &super::SkipLanes, lead: &Lead, s: u32) -> (bool, u32) {
-    const SHIFT: i32 = FINE_CELL.trailing_zeros() as i32;
-    const _: () = assert!(FINE_CELL.is_power_of_two());
-    let zero = _mm_setzero_ps();
-    let p = _mm_add_ps(lead.start, _mm_mul_ps(lead.step, _mm_set1_ps(s as f32)));
-    let x = _mm_min_ps(_mm_max_ps(p, zero), lead.hi);
-    let cell = _mm_min_epi32(_mm_cvttps_epi32(x), lead.cell_hi);
-    let b = _mm_min_epi32(_mm_srli_epi32::<SHIFT>(cell), lead.last_block);
-    // The samples that stay a thousandth of a voxel inside the exit face, per axis.
-    let lo = _mm_cvtepi32_ps(_mm_slli_epi32::<SHIFT>(b));
-    let ahead = _mm_sub_ps(_mm_add_ps(lo, _mm_set1_ps(FINE_CELL as f32)), p);
-    let dist = _mm_blendv_ps(_mm_sub_ps(p, lo), ahead, lead.forward);
-    let k = _mm_mul_ps(_mm_sub_ps(dist, _mm_set1_ps(1e-3)), lead.inverse);
-    let k = _mm_blendv_ps(_mm_set1_ps(f32::INFINITY), k, lead.moving);
-    let k = _mm_min_ps(k, _mm_movehl_ps(k, k));
-    let k = _mm_min_ss(k, _mm_shuffle_ps::<0b01>(k, k));
-    let k = _mm_min_ss(_mm_max_ss(k, zero), _mm_set_ss((1u32 << 30) as f32));
-    let run = _mm_cvttss_si32(k) as u32 + 1;
-    let [bx, by, bz] = [
-        _mm_cvtsi128_si32(b) as usize,
-        _mm_extract_epi32::<1>(b) as usize,
-        _mm_extract_epi32::<2>(b) as usize,
-    ];
-    let d = grid.fine_dims;
-    (grid.fine[bx + d[0] * (by + d[1] * bz)], run)
-}
-
-/// The lanes' samples, skipping by the leader's fine blocks ([`together`]): a block the
-/// packet cannot see, dilated by one block, holds every lane's sample of the same index in
-/// its range, so those samples would all add exact zeros.
+/// The lanes' samples, skipping by the leader's fine blocks ([`together`]; `seen`, their
+/// visibility at the packet's margin), sample by sample in windows of 32: where the
+/// leader's sample lies in a block the packet cannot see, widened by the margin, every
+/// lane's sample of the same index would add an exact zero.
 ///
 /// # Safety
 /// AVX2 present; `data` as for [`trace_lanes`].
@@ -350,54 +355,50 @@ unsafe fn march_together<L: Lanes>(
     data: *const u8,
     rays: &Rays,
     grid: &super::SkipLanes,
+    seen: &[u8],
     lead: &LaneIn,
     max_count: u32,
     st: &mut Steps,
 ) {
-    let lead = Lead::new(grid, lead);
+    const WINDOW: u32 = 32;
+    let lead = Lead::new(grid, seen, lead);
     let mut s = 0u32;
-    // The block after the current stretch, found while looking for the stretch's end.
-    let mut ahead = None;
     while s < max_count {
-        let here = _mm256_set1_epi32(s as i32);
-        let running = _mm256_andnot_si256(st.done, _mm256_cmpgt_epi32(rays.count, here));
-        if _mm256_testz_si256(running, running) == 1 {
-            break;
-        }
-        // The stretch of blocks from s on that the packet sees alike (a visible one looked
-        // ahead a little only, as its lanes may soon terminate).
-        let (seen, run) = ahead.take().unwrap_or_else(|| packet_block(grid, &lead, s));
-        let mut end = s + run.min(max_count - s);
-        while end < max_count && (!seen || end - s < 32) {
-            let (next, run) = packet_block(grid, &lead, end);
-            if next != seen {
-                ahead = Some((next, run));
-                break;
-            }
-            end += run.min(max_count - end);
-        }
-        if !seen {
-            // Each running lane skips to the end of its segment at most.
-            let left = _mm256_sub_epi32(rays.count, here);
-            let leap = _mm256_min_epi32(_mm256_set1_epi32((end - s) as i32), left);
-            st.skipped = _mm256_add_epi32(st.skipped, _mm256_and_si256(running, leap));
-            s = end;
-            continue;
-        }
-        let mut running = running;
+        let window = (max_count - s).min(WINDOW);
+        let seen = (0..WINDOW / 8).fold(0u32, |m, w| m | (lead.seen8(s + 8 * w) << (8 * w)));
+        let seen = if window < WINDOW { seen & ((1 << window) - 1) } else { seen };
+        let (base, end) = (s, s + window);
         while s < end {
-            // SAFETY (each): AVX2 present and `data` as the contract says.
-            s += if s + 4 <= end {
-                unsafe { steps::<L, 4>(kernel, data, rays, s, running, st) }
-            } else if s + 2 <= end {
-                unsafe { steps::<L, 2>(kernel, data, rays, s, running, st) }
-            } else {
-                unsafe { steps::<L, 1>(kernel, data, rays, s, running, st) }
-            };
             let here = _mm256_set1_epi32(s as i32);
-            running = _mm256_andnot_si256(st.done, _mm256_cmpgt_epi32(rays.count, here));
+            let mut running = _mm256_andnot_si256(st.done, _mm256_cmpgt_epi32(rays.count, here));
             if _mm256_testz_si256(running, running) == 1 {
                 return;
+            }
+            let bits = seen >> (s - base);
+            let unseen = bits.trailing_zeros().min(end - s);
+            if unseen > 0 {
+                // Each running lane skips to the end of its segment at most.
+                let left = _mm256_sub_epi32(rays.count, here);
+                let leap = _mm256_min_epi32(_mm256_set1_epi32(unseen as i32), left);
+                st.skipped = _mm256_add_epi32(st.skipped, _mm256_and_si256(running, leap));
+                s += unseen;
+                continue;
+            }
+            let run_end = s + (!bits).trailing_zeros().min(end - s);
+            while s < run_end {
+                // SAFETY (each): AVX2 present and `data` as the contract says.
+                s += if s + 4 <= run_end {
+                    unsafe { steps::<L, 4>(kernel, data, rays, s, running, st) }
+                } else if s + 2 <= run_end {
+                    unsafe { steps::<L, 2>(kernel, data, rays, s, running, st) }
+                } else {
+                    unsafe { steps::<L, 1>(kernel, data, rays, s, running, st) }
+                };
+                let here = _mm256_set1_epi32(s as i32);
+                running = _mm256_andnot_si256(st.done, _mm256_cmpgt_epi32(rays.count, here));
+                if _mm256_testz_si256(running, running) == 1 {
+                    return;
+                }
             }
         }
     }
@@ -906,26 +907,44 @@ mod tests {
     }
 
     #[test]
-    fn packets_march_together_only_while_their_rays_stay_within_a_fine_block() {
+    fn packets_march_together_at_the_narrowest_margin_that_holds_their_rays() {
         let step = [0.3, 0.2, 0.1];
         let mut lanes = [LaneIn::default(); LANES];
-        for (l, x) in lanes.iter_mut().zip([0.0f32, 1.0, 2.0, 3.0]) {
-            *l = lane([10.0 + x, 10.0, 10.0], step, 40);
-        }
-        // The leader is a lane with the most samples; padding lanes do not count.
+        let spread = |lanes: &mut [LaneIn; LANES], xs: [f32; 4]| {
+            for (l, x) in lanes.iter_mut().zip(xs) {
+                *l = lane([10.0 + x, 10.0, 10.0], step, 40);
+            }
+        };
+        let level = |lanes: &[LaneIn; LANES], n| together(lanes, n).map(|(_, level)| level);
+        // The leader is the centre of the live lanes' bounds: its start and its step.
+        spread(&mut lanes, [0.0, 1.0, 2.0, 3.0]);
         lanes[2].count = 50;
-        assert_eq!(together(&lanes, 50), Some(2));
-        // Three voxels and a bit from the leader along one axis: still together…
-        lanes[0].start.x = 12.0 - 3.9;
-        assert_eq!(together(&lanes, 50), Some(2));
-        // …but not at four (the cells could then lie two blocks apart).
-        lanes[0].start.x = 12.0 - 4.0;
-        assert_eq!(together(&lanes, 50), None);
+        let (lead, _) = together(&lanes, 50).unwrap();
+        assert_eq!(
+            (lead.start, lead.step, lead.count),
+            (Vec3::new(11.5, 10.0, 10.0), step.into(), 50)
+        );
+        // 1.5 voxels from the leader: the margin of 2 (level 1); padding lanes do not count.
+        lanes[6].start = Vec3::splat(1000.0);
+        assert_eq!(level(&lanes, 50), Some(1));
+        // Within a voxel: level 0.
+        spread(&mut lanes, [0.0, 0.5, 1.0, 1.9]);
+        assert_eq!(level(&lanes, 40), Some(0));
+        // A margin is kept with room for rounding: 0.995 is not within 1 …
+        spread(&mut lanes, [0.0, 0.5, 1.0, 1.99]);
+        assert_eq!(level(&lanes, 40), Some(1));
+        // … up to a whole block (level 2), and no further.
+        spread(&mut lanes, [0.0, 0.5, 1.0, 7.9]);
+        assert_eq!(level(&lanes, 40), Some(2));
+        spread(&mut lanes, [0.0, 0.5, 1.0, 8.0]);
+        assert_eq!(level(&lanes, 40), None);
         // Diverging steps (perspective) count over all the packet's samples, per axis.
-        lanes[0].start.x = 12.0;
+        spread(&mut lanes, [0.0; 4]);
         lanes[1].step = Vec3::new(0.3 + 0.07, 0.2, 0.1);
-        assert_eq!(together(&lanes, 50), None, "1 apart at the start plus 0.07 × 50 on x");
-        lanes[1].step = Vec3::new(0.3 + 0.05, 0.2, 0.1 + 0.07);
-        assert_eq!(together(&lanes, 50), Some(2), "x: 1 + 2.5, z: 3.5");
+        assert_eq!(level(&lanes, 40), Some(1), "0.035 × 40 on x");
+        lanes[1].step = Vec3::new(0.3, 0.2 + 0.2, 0.1);
+        assert_eq!(level(&lanes, 40), None, "0.1 × 40 on y");
+        // No live lane: nothing to march.
+        assert_eq!(level(&[LaneIn::default(); LANES], 0), None);
     }
 }

@@ -6,10 +6,11 @@
 //! floating-point operations in its order, so every pixel is bitwise the same (the tests
 //! compare the two). Rays are grouped eight by eight in a tile's pixel order; each lane keeps
 //! its own clipped segment, jitter, light direction and termination. Empty-space skipping
-//! comes in two forms. Where every lane's sample of an index lies within
-//! [`crate::volume::FINE_CELL`] voxels of the leading lane's (typical at a voxel per
-//! pixel or finer), the packet walks the leader's fine blocks, whose ranges are dilated by
-//! one block, so one decision covers all eight rays. Elsewhere each lane takes the scalar
+//! comes in two forms. Where every lane's sample of an index lies within a margin of
+//! [`FINE_MARGINS`] (at most [`crate::volume::FINE_CELL`] voxels) of a leading ray's —
+//! the centre of the lanes' starts and steps; typical at a voxel per pixel or finer — the
+//! packet walks the leader's fine blocks, whose ranges are widened by that margin, so one
+//! decision covers all eight rays. Elsewhere each lane takes the scalar
 //! path's macrocell decision, and the packet leaps when no running lane is in a visible
 //! block. Either way every running lane is sampled otherwise — a lane in an invisible block
 //! then adds exact zeros, so its pixel does not depend on its neighbours.
@@ -25,12 +26,15 @@ use crate::classify::lut::TransferLut;
 use crate::composite::{Compositor, Extreme, FrontToBack};
 use crate::sample::{Filter, Sampler, Trilinear, VoxelGrid};
 use crate::shade::BlinnPhong;
-use crate::volume::{FineCells, VoxelData, VoxelType};
+use crate::volume::{FineCells, VoxelData, VoxelType, FINE_MARGINS};
 use crate::RenderStats;
 use rayon::prelude::*;
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+mod setup;
+
+use setup::ParallelSetup;
 
 /// Rays per packet.
 pub(crate) const LANES: usize = 8;
@@ -113,9 +117,11 @@ pub(crate) struct SkipLanes {
     pub dims: [i32; 3],
     pub hi: [f32; 3],
     pub cell_hi: [i32; 3],
-    /// The packet level: per block of [`crate::volume::FINE_CELL`]³ cells (x fastest), true where the
-    /// classification can see some value of the block or of its 26 neighbours.
-    pub fine: Vec<bool>,
+    /// The packet level: per margin of [`FINE_MARGINS`] and block of
+    /// [`crate::volume::FINE_CELL`]³ cells (x fastest), 1 where the classification can see
+    /// some value of the block widened by the margin, 0 where not; three zeros follow the
+    /// last block, so that a 32-bit gather at any block's byte stays inside.
+    pub fine: [Vec<u8>; FINE_MARGINS.len()],
     pub fine_dims: [usize; 3],
 }
 
@@ -126,7 +132,12 @@ impl SkipLanes {
         visible: impl Fn([f32; 2]) -> bool + Sync,
     ) -> Self {
         let (blocks, dims, hi, cell_hi) = grid.lanes();
-        let packet = fine.dilated_ranges().par_iter().map(|&r| visible(r)).collect();
+        let packet = std::array::from_fn(|level| {
+            let ranges = fine.widened_ranges(level);
+            let mut seen: Vec<u8> = ranges.par_iter().map(|&r| u8::from(visible(r))).collect();
+            seen.extend([0; 3]);
+            seen
+        });
         SkipLanes {
             visible: blocks.iter().map(|&v| -i32::from(v)).collect(),
             dims: dims.map(|n| n as i32),
@@ -218,6 +229,8 @@ pub(crate) struct Kernel<'a> {
     pub threshold: f32,
     /// The scalar sampler's axis gradient, for lanes at the border.
     pub border_gradient: &'a (dyn Fn(Vec3) -> Vec3 + Sync),
+    /// The ray setup four pixels at a time, where the camera is orthographic.
+    pub setup: Option<ParallelSetup>,
 }
 
 /// Proof that this CPU has AVX2: only [`Avx2::detect`] makes one, so the kernels that are
@@ -319,6 +332,7 @@ fn render_typed<T: crate::volume::Voxel>(
             settings.early_ray_termination
         },
         border_gradient: &border,
+        setup: ParallelSetup::new(frame.camera, &frame.space),
     };
     frame.march_tiles(|x0, y0, x1, y1| trace_tile(frame, &kernel, [x0, y0, x1, y1]))
 }
@@ -358,32 +372,46 @@ fn trace_tile(
     // Packets of 4×2 pixels: neighbouring rays, so that they tend to share blocks. (Plain
     // loops: a chain of flat_maps costs a few per cent of a frame here.)
     const COLUMNS: usize = LANES / PACKET_ROWS;
+    const _: () = assert!(COLUMNS == setup::ROW);
     for ya in (y0..y1).step_by(PACKET_ROWS) {
         for xa in (x0..x1).step_by(COLUMNS) {
             for y in ya..(ya + PACKET_ROWS).min(y1) {
-                for x in xa..(xa + COLUMNS).min(x1) {
+                let xs = xa..(xa + COLUMNS).min(x1);
+                // (Pixels the view certainly misses skip the ray setup.)
+                let row = kernel.setup.as_ref().map(|setup| {
+                    if xs.clone().all(|x| frame.misses(x, y)) {
+                        return [None; COLUMNS];
+                    }
+                    let jitter = std::array::from_fn(|i| frame.jitter_at(xa + i, y));
+                    setup.segments(kernel.avx2, xa, y, jitter)
+                });
+                for x in xs {
                     if !frame.lattice.selects(x, y) {
                         continue;
                     }
                     let slot = (y - y0) * width + (x - x0);
-                    // (A pixel the view certainly misses skips the ray setup.)
-                    let traced =
-                        (!frame.misses(x, y)).then(|| frame.camera.ray(x, y)).and_then(|ray| {
-                            let segment = frame.space.clip_offset(&ray, frame.jitter_at(x, y))?;
-                            Some((segment, ray))
-                        });
+                    let traced = match (&row, &kernel.setup) {
+                        (Some(row), Some(setup)) => row[x - xa].map(|s| (s, setup.light)),
+                        _ => {
+                            (!frame.misses(x, y)).then(|| frame.camera.ray(x, y)).and_then(|ray| {
+                                let segment =
+                                    frame.space.clip_offset(&ray, frame.jitter_at(x, y))?;
+                                Some((segment, -ray.dir.as_vec3()))
+                            })
+                        }
+                    };
                     match traced {
                         None => {
                             let pixel = FrontToBack::new(kernel.threshold).finish(background);
                             out[slot] = pixel;
                             stats.add(&Traced { pixel, ..Traced::default() });
                         }
-                        Some((segment, ray)) => {
+                        Some((segment, light)) => {
                             lanes[pending] = LaneIn {
                                 start: segment.start,
                                 step: segment.step,
                                 count: segment.count,
-                                light: -ray.dir.as_vec3(),
+                                light,
                             };
                             slots[pending] = slot;
                             pending += 1;
