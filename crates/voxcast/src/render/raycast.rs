@@ -16,7 +16,7 @@ use super::integrate::{
     show_value, Classify, Classify2d, Emission, FirstHit, Integrator, PostClassify, PreIntegrate,
     Projection, RayContext, StartCompositor, WorldGradient,
 };
-use super::skip::SkipGrid;
+use super::skip::{SkipGrid, Superblocks};
 use super::{Classification, Mode, Order, RenderError, RenderSettings, RenderStats, Traversal};
 use crate::camera::{Camera, Projection as CameraProjection, Ray};
 use crate::classify::lut::TransferLut;
@@ -233,16 +233,19 @@ impl Frame<'_> {
             (R::EXTREME, self.settings.traversal, skip.as_ref())
         {
             let lanes = super::packet::RunExtremum::for_frame(self);
-            let ordered = Ordered { grid, lanes: lanes.as_ref(), extreme };
+            let superblocks = grid.superblocks();
+            let ordered =
+                Ordered { grid, superblocks: &superblocks, lanes: lanes.as_ref(), extreme };
             return self
                 .march(|ray, jitter| self.trace_ordered(sampler, &p, ray, jitter, &ordered));
         }
         self.run(sampler, &p, false, skip.as_ref())
     }
 
-    /// One ray of an order-free reduction (MIP, MinIP): the ray's samples grouped by block
-    /// as [`Frame::trace_skipping`] groups them, the blocks visited most promising first
-    /// ([`Reducer::priority`]), and every block that can no longer change the result
+    /// One ray of an order-free reduction (MIP, MinIP): the ray's samples grouped by
+    /// superblock, the groups visited most promising first ([`Reducer::priority`]), and
+    /// within each the samples grouped by block as [`Frame::trace_skipping`] groups them,
+    /// visited in the same way; every group that can no longer change the result is
     /// skipped. The samples taken are a subset of the uniform ones at the same positions,
     /// and those left out cannot change the value: the pixel is the same.
     fn trace_ordered<S: Sampler, R: Reducer>(
@@ -253,7 +256,6 @@ impl Frame<'_> {
         jitter: f64,
         ordered: &Ordered<'_>,
     ) -> Traced {
-        let grid = ordered.grid;
         let segment = self.space.clip_offset(&ray, jitter);
         let step = segment.map_or(Vec3::ZERO, |s| s.step);
         let mut state = integrator.begin(RayContext { light: -ray.dir.as_vec3(), step });
@@ -262,20 +264,31 @@ impl Frame<'_> {
         };
         let at = |s: u32| segment.start + segment.step * s as f32;
         let inverse = segment.step.abs().recip();
-        // The runs of samples that certainly stay in one block: (key, first, length, range).
-        let mut runs = Vec::with_capacity(64);
-        let mut s = 0;
-        while s < segment.count {
-            let p = at(s);
-            let (range, c) = grid.range(p);
-            let inside = grid.samples_inside_fast(p, segment.step, inverse, c);
-            let run = inside.min(segment.count - 1 - s) + 1;
-            runs.push((R::priority(range), s, run, range));
-            s += run;
-        }
+        // The runs of samples `from .. to` that certainly stay in one block of a grid:
+        // (key, first, length, range).
+        let list = |runs: &mut Vec<(f32, u32, u32, [f32; 2])>,
+                    from: u32,
+                    to: u32,
+                    block: &dyn Fn(Vec3) -> ([f32; 2], u32)| {
+            let mut s = from;
+            while s < to {
+                let (range, inside) = block(at(s));
+                let run = inside.min(to - 1 - s) + 1;
+                runs.push((R::priority(range), s, run, range));
+                s += run;
+            }
+        };
+        let coarse = |p: Vec3| {
+            let (range, c) = ordered.superblocks.range(p);
+            (range, ordered.superblocks.samples_inside_fast(p, segment.step, inverse, c))
+        };
+        let fine = |p: Vec3| {
+            let (range, c) = ordered.grid.range(p);
+            (range, ordered.grid.samples_inside_fast(p, segment.step, inverse, c))
+        };
         let mut traced = Traced::default();
-        loop {
-            // Drop the runs that can no longer change the result; take the best of the rest.
+        // Drops the runs that can no longer change the result and takes the best of the rest.
+        let best = |runs: &mut Vec<(f32, u32, u32, [f32; 2])>, state: &R, traced: &mut Traced| {
             let mut best: Option<usize> = None;
             let mut i = 0;
             while i < runs.len() {
@@ -289,17 +302,25 @@ impl Frame<'_> {
                 }
                 i += 1;
             }
-            let Some(b) = best else { break };
-            let (_, first, length, _) = runs.swap_remove(b);
-            traced.samples += u64::from(length);
-            // Order-free reducers never stop a ray early.
-            if let Some(lanes) = ordered.lanes {
-                let run =
-                    lanes.extremum(segment.start, segment.step, first, length, ordered.extreme);
-                let _ = state.add(run);
-            } else {
-                for s in first..first + length {
-                    let _ = integrator.sample(&mut state, sampler, at(s));
+            best.map(|b| runs.swap_remove(b))
+        };
+        let mut groups = Vec::with_capacity(16);
+        let mut runs = Vec::with_capacity(32);
+        list(&mut groups, 0, segment.count, &coarse);
+        while let Some((_, from, length, _)) = best(&mut groups, &state, &mut traced) {
+            runs.clear();
+            list(&mut runs, from, from + length, &fine);
+            while let Some((_, first, length, _)) = best(&mut runs, &state, &mut traced) {
+                traced.samples += u64::from(length);
+                // Order-free reducers never stop a ray early.
+                if let Some(lanes) = ordered.lanes {
+                    let run =
+                        lanes.extremum(segment.start, segment.step, first, length, ordered.extreme);
+                    let _ = state.add(run);
+                } else {
+                    for s in first..first + length {
+                        let _ = integrator.sample(&mut state, sampler, at(s));
+                    }
                 }
             }
         }
@@ -617,6 +638,7 @@ impl Frame<'_> {
 /// What the ordered walk of MIP and MinIP needs besides the ray.
 struct Ordered<'a> {
     grid: &'a SkipGrid<'a>,
+    superblocks: &'a Superblocks,
     /// Runs reduced eight samples at a time, where the CPU and the voxels allow.
     lanes: Option<&'a super::packet::RunExtremum<'a>>,
     extreme: Extreme,

@@ -131,25 +131,81 @@ impl<'a> SkipGrid<'a> {
     /// counted still stay inside.
     #[inline(always)]
     pub fn samples_inside_fast(&self, p: Vec3, step: Vec3, inverse: Vec3, c: [usize; 3]) -> u32 {
-        samples_before_exit(p, step, c, |margin, a| margin * inverse[a])
+        samples_before_exit(p, step, c, MACROCELL, |margin, a| margin * inverse[a])
     }
 
     /// How many further samples `p + j·step` (j = 1, 2, …) certainly stay in block `c`: those
     /// at least a thousandth of a voxel inside its exit face.
     #[inline]
     pub fn samples_inside(&self, p: Vec3, step: Vec3, c: [usize; 3]) -> u32 {
-        samples_before_exit(p, step, c, |margin, a| margin / step[a].abs())
+        samples_before_exit(p, step, c, MACROCELL, |margin, a| margin / step[a].abs())
+    }
+
+    /// The grid of superblocks of [`SUPERBLOCK`]³ macrocells over the same volume.
+    pub fn superblocks(&self) -> Superblocks {
+        let [mx, my, mz] = self.dims;
+        let dims = self.dims.map(|n| n.div_ceil(SUPERBLOCK));
+        let mut ranges = vec![[f32::INFINITY, f32::NEG_INFINITY]; dims.iter().product()];
+        for c in 0..mz {
+            for b in 0..my {
+                for a in 0..mx {
+                    let r = self.cells.ranges()[self.cells.index(a, b, c)];
+                    let (sa, sb, sc) = (a / SUPERBLOCK, b / SUPERBLOCK, c / SUPERBLOCK);
+                    let s = &mut ranges[sa + dims[0] * (sb + dims[1] * sc)];
+                    *s = [s[0].min(r[0]), s[1].max(r[1])];
+                }
+            }
+        }
+        Superblocks { dims, hi: self.hi, cell_hi: self.cell_hi, ranges }
     }
 }
 
-/// The samples from `p` by `step` that stay a thousandth of a voxel inside block `c`'s exit
-/// faces, `per_step(distance − 10⁻³, axis)` turning each axis's distance into steps (axes
-/// whose step is below 10⁻¹² do not bound it; `u32::MAX` for a zero step).
+/// Macrocells per superblock side.
+pub const SUPERBLOCK: usize = 4;
+
+/// The value ranges of blocks of [`SUPERBLOCK`]³ macrocells, for walks that judge long
+/// stretches of a ray first (the ordered MIP walk): a superblock holds exactly the
+/// macrocells `SUPERBLOCK·s … SUPERBLOCK·s + SUPERBLOCK − 1` per axis, and its range is the
+/// union of theirs.
+#[derive(Debug, Clone)]
+pub(crate) struct Superblocks {
+    dims: [usize; 3],
+    hi: [f32; 3],
+    cell_hi: [usize; 3],
+    ranges: Vec<[f32; 2]>,
+}
+
+impl Superblocks {
+    const CELLS: usize = SUPERBLOCK * MACROCELL;
+
+    /// The range of the superblock whose cells hold the sample at `p`, and its coordinates.
+    #[inline(always)]
+    pub fn range(&self, p: Vec3) -> ([f32; 2], [usize; 3]) {
+        let axis = |a: usize| {
+            let x = p[a].max(0.0).min(self.hi[a]);
+            ((x as i32 as usize).min(self.cell_hi[a]) / Self::CELLS).min(self.dims[a] - 1)
+        };
+        let c = [axis(0), axis(1), axis(2)];
+        (self.ranges[c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])], c)
+    }
+
+    /// [`SkipGrid::samples_inside_fast`] for superblock `c`.
+    #[inline(always)]
+    pub fn samples_inside_fast(&self, p: Vec3, step: Vec3, inverse: Vec3, c: [usize; 3]) -> u32 {
+        samples_before_exit(p, step, c, Self::CELLS, |margin, a| margin * inverse[a])
+    }
+}
+
+/// The samples from `p` by `step` that stay a thousandth of a voxel inside the exit faces
+/// of block `c` (of `size`³ cells), `per_step(distance − 10⁻³, axis)` turning each axis's
+/// distance into steps (axes whose step is below 10⁻¹² do not bound it; `u32::MAX` for a
+/// zero step).
 #[inline(always)]
 fn samples_before_exit(
     p: Vec3,
     step: Vec3,
     c: [usize; 3],
+    size: usize,
     per_step: impl Fn(f32, usize) -> f32,
 ) -> u32 {
     let mut k = f32::INFINITY;
@@ -158,8 +214,8 @@ fn samples_before_exit(
         if d.abs() < 1e-12 {
             continue;
         }
-        let lo = (c[a] * MACROCELL) as f32;
-        let dist = if d > 0.0 { lo + MACROCELL as f32 - p[a] } else { p[a] - lo };
+        let lo = (c[a] * size) as f32;
+        let dist = if d > 0.0 { lo + size as f32 - p[a] } else { p[a] - lo };
         k = k.min(per_step(dist - 1e-3, a));
     }
     if k.is_finite() {
@@ -191,5 +247,51 @@ mod tests {
         assert_eq!(grid.samples_inside(p, Vec3::new(-0.5, 0.0, 0.0), c), 1);
         let (b, c) = grid.block(Vec3::new(8.0, 3.0, 3.0));
         assert_eq!((b.range, c), ([8.0, 16.0], [1, 0, 0]));
+    }
+
+    #[test]
+    fn superblocks_hold_their_macrocells_and_runs_stay_inside() {
+        let g = Geometry::new([70, 41, 33]).unwrap();
+        let value =
+            |i: usize, j: usize, k: usize| ((i * 7919 + j * 104_729 + k * 1_299_709) % 251) as f32;
+        let v = Volume::from_fn(g, VoxelType::U8, value);
+        let cells = v.macrocells();
+        let grid = SkipGrid::new(&cells, v.dims(), false, |_| true);
+        let blocks = grid.superblocks();
+        // 69 cells along x → 9 macrocells → 3 superblocks; 40 → 5 → 2; 32 → 4 → 1.
+        assert_eq!(blocks.dims, [3, 2, 1]);
+        let mut steps = 0;
+        for n in 0..2000u32 {
+            // Points over the grid and a little beyond it (clamped as the samples are).
+            let f =
+                |m: u32, len: f32| ((n.wrapping_mul(m) % 1000) as f32 / 1000.0) * (len + 4.0) - 2.0;
+            let p = Vec3::new(f(7919, 69.0), f(104_729, 40.0), f(15_485_863, 32.0));
+            let (range, c) = blocks.range(p);
+            let (fine, m) = grid.range(p);
+            assert_eq!(m.map(|m| m / SUPERBLOCK), c, "at {p}");
+            assert!(range[0] <= fine[0] && fine[1] <= range[1], "at {p}");
+            let step = Vec3::new(0.37, -0.21, 0.13) * if n % 2 == 0 { 1.0 } else { -1.0 };
+            let inside = blocks.samples_inside_fast(p, step, step.abs().recip(), c);
+            for j in 1..=inside.min(200) {
+                assert_eq!(blocks.range(p + step * j as f32).1, c, "sample {j} from {p}");
+                steps += 1;
+            }
+        }
+        assert!(steps > 10_000, "{steps} samples checked");
+        // Each superblock's range is the union of its macrocells'.
+        let [mx, my, mz] = cells.dims();
+        for (s, range) in blocks.ranges.iter().enumerate() {
+            let (a, b) = (s % 3, s / 3);
+            let mut union = [f32::INFINITY, f32::NEG_INFINITY];
+            for z in 0..mz {
+                for y in (b * SUPERBLOCK..(b + 1) * SUPERBLOCK).filter(|&y| y < my) {
+                    for x in (a * SUPERBLOCK..(a + 1) * SUPERBLOCK).filter(|&x| x < mx) {
+                        let r = cells.ranges()[cells.index(x, y, z)];
+                        union = [union[0].min(r[0]), union[1].max(r[1])];
+                    }
+                }
+            }
+            assert_eq!(*range, union, "superblock {s}");
+        }
     }
 }
