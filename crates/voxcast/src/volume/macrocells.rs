@@ -79,8 +79,12 @@ impl FineCells {
     pub fn build(volume: &Volume) -> FineCells {
         let n = volume.dims();
         let dims = block_dims(n, FINE_CELL);
-        let widened = FINE_MARGINS
-            .map(|m| with_voxels!(volume.data(), v => widened_ranges(v, n, dims, FINE_CELL, m)));
+        // (Widened by a whole block: the union of the neighbours' plain ranges, cheaper.)
+        let plain = with_voxels!(volume.data(), v => widened_ranges(v, n, dims, FINE_CELL, 0));
+        let widened = FINE_MARGINS.map(|m| match m {
+            FINE_CELL => dilate(&plain, dims),
+            m => with_voxels!(volume.data(), v => widened_ranges(v, n, dims, FINE_CELL, m)),
+        });
         FineCells { dims, widened }
     }
 

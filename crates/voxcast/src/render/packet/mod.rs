@@ -380,23 +380,37 @@ fn trace_tile(
                 // (Pixels the view certainly misses skip the ray setup.)
                 let row = kernel.setup.as_ref().map(|setup| {
                     if xs.clone().all(|x| frame.misses(x, y)) {
-                        return [None; COLUMNS];
+                        return None;
                     }
                     let jitter = std::array::from_fn(|i| frame.jitter_at(xa + i, y));
-                    setup.segments(kernel.avx2, xa, y, jitter)
+                    Some((setup.segments(kernel.avx2, xa, y, jitter), setup))
                 });
                 for x in xs {
                     if !frame.lattice.selects(x, y) {
                         continue;
                     }
                     let slot = (y - y0) * width + (x - x0);
-                    let traced = match (&row, &kernel.setup) {
-                        (Some(row), Some(setup)) => row[x - xa].map(|s| (s, setup.light)),
-                        _ => {
+                    let traced = match &row {
+                        Some(None) => None,
+                        Some(Some((row, setup))) => {
+                            let i = x - xa;
+                            (row.kept >> i & 1 == 1).then(|| LaneIn {
+                                start: Vec3::new(row.start[0][i], row.start[1][i], row.start[2][i]),
+                                step: setup.segment_step,
+                                count: row.count[i],
+                                light: setup.light,
+                            })
+                        }
+                        None => {
                             (!frame.misses(x, y)).then(|| frame.camera.ray(x, y)).and_then(|ray| {
                                 let segment =
                                     frame.space.clip_offset(&ray, frame.jitter_at(x, y))?;
-                                Some((segment, -ray.dir.as_vec3()))
+                                Some(LaneIn {
+                                    start: segment.start,
+                                    step: segment.step,
+                                    count: segment.count,
+                                    light: -ray.dir.as_vec3(),
+                                })
                             })
                         }
                     };
@@ -406,13 +420,8 @@ fn trace_tile(
                             out[slot] = pixel;
                             stats.add(&Traced { pixel, ..Traced::default() });
                         }
-                        Some((segment, light)) => {
-                            lanes[pending] = LaneIn {
-                                start: segment.start,
-                                step: segment.step,
-                                count: segment.count,
-                                light,
-                            };
+                        Some(lane) => {
+                            lanes[pending] = lane;
                             slots[pending] = slot;
                             pending += 1;
                             if pending == LANES {

@@ -15,10 +15,35 @@ use glam::{DVec3, Vec3};
 
 use super::Avx2;
 use crate::camera::Camera;
-use crate::render::raycast::{RaySpace, Segment};
+use crate::render::raycast::RaySpace;
+#[cfg(test)]
+use crate::render::raycast::Segment;
 
 /// Columns of a packet, the pixels set up at once.
 pub(super) const ROW: usize = 4;
+
+/// The segments of a row of [`ROW`] pixels, lane by lane (in arrays, so that the packet
+/// reads each value as it was stored).
+pub(crate) struct RowSegments {
+    /// The first samples' coordinates, per axis.
+    pub start: [[f32; ROW]; 3],
+    pub count: [u32; ROW],
+    /// Bit i set where pixel i's ray meets the kept part (its entries are unspecified
+    /// otherwise).
+    pub kept: u32,
+}
+
+impl RowSegments {
+    /// Pixel `i`'s segment, `step` being the rays' shared one.
+    #[cfg(test)]
+    fn segment(&self, i: usize, step: Vec3) -> Option<Segment> {
+        (self.kept >> i & 1 == 1).then(|| Segment {
+            start: Vec3::new(self.start[0][i], self.start[1][i], self.start[2][i]),
+            step,
+            count: self.count[i],
+        })
+    }
+}
 
 /// One frame's constants of the orthographic setup.
 pub(crate) struct ParallelSetup {
@@ -72,7 +97,7 @@ impl ParallelSetup {
         x: usize,
         y: usize,
         offsets: [f64; ROW],
-    ) -> [Option<Segment>; ROW] {
+    ) -> RowSegments {
         #[cfg(target_arch = "x86_64")]
         {
             let _: Avx2 = avx2;
@@ -88,7 +113,7 @@ impl ParallelSetup {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn segments_avx2(&self, x: usize, y: usize, offsets: [f64; ROW]) -> [Option<Segment>; ROW] {
+    fn segments_avx2(&self, x: usize, y: usize, offsets: [f64; ROW]) -> RowSegments {
         use std::arch::x86_64::*;
         let set = _mm256_set1_pd;
         let (add, sub, mul, div) = (_mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_div_pd);
@@ -142,15 +167,11 @@ impl ParallelSetup {
         let mut counts = [0.0f64; ROW];
         // SAFETY: the array holds exactly four f64.
         unsafe { _mm256_storeu_pd(counts.as_mut_ptr(), count) };
-        let kept = _mm256_movemask_pd(kept);
-        let (sx, sy, sz) = (lanes(start[0]), lanes(start[1]), lanes(start[2]));
-        std::array::from_fn(|i| {
-            (kept >> i & 1 == 1).then(|| Segment {
-                start: Vec3::new(sx[i], sy[i], sz[i]),
-                step: self.segment_step,
-                count: counts[i].min(u32::MAX as f64) as u32,
-            })
-        })
+        RowSegments {
+            start: start.map(lanes),
+            count: counts.map(|c| c.min(u32::MAX as f64) as u32),
+            kept: _mm256_movemask_pd(kept) as u32,
+        }
     }
 }
 
@@ -192,10 +213,11 @@ mod tests {
                     for x in (0..61).step_by(ROW) {
                         let offsets =
                             std::array::from_fn(|i| ((x + i) * 7 + y * 3) as f64 % 10.0 / 10.0);
-                        let got = setup.segments(avx2, x, y, offsets);
-                        for (i, got) in got.iter().enumerate() {
+                        let row = setup.segments(avx2, x, y, offsets);
+                        for (i, &offset) in offsets.iter().enumerate() {
+                            let got = &row.segment(i, setup.segment_step);
                             let ray = camera.ray(x + i, y);
-                            let want = space.clip_offset(&ray, offsets[i]);
+                            let want = space.clip_offset(&ray, offset);
                             let bits = |s: &Option<Segment>| {
                                 s.map(|s| {
                                     (
