@@ -805,13 +805,13 @@ impl RaySpace {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::camera::Orbit;
     use crate::render::CropBox;
 
-    #[test]
-    fn rays_outside_the_hit_box_miss_the_kept_box() {
+    /// Grids to set rays up on: plain, rotated with unequal spacing, and that one cropped.
+    pub(crate) fn setup_grids() -> [(Geometry, Clip); 3] {
         let rotated = Geometry::with_spacing([23, 17, 9], [1.0, 0.5, 2.0])
             .unwrap()
             .with_direction([[0.6, -0.8, 0.0], [0.64, 0.48, 0.6], [-0.48, -0.36, 0.8]])
@@ -820,11 +820,16 @@ mod tests {
             crop: Some(CropBox { lo: [3.0, 2.5, 1.0], hi: [12.0, 16.0, 6.5] }),
             planes: vec![],
         };
-        for (geometry, clip) in [
+        [
             (Geometry::new([40, 30, 20]).unwrap(), Clip::default()),
             (rotated.clone(), Clip::default()),
             (rotated, crop),
-        ] {
+        ]
+    }
+
+    #[test]
+    fn rays_outside_the_hit_box_miss_the_kept_box() {
+        for (geometry, clip) in setup_grids() {
             let space = RaySpace::new(&geometry, 0.5, &clip);
             for azimuth in [0.0, 30.0, 137.0, 250.0] {
                 let orbit = Orbit { azimuth, elevation: 20.0, ..Orbit::default() };

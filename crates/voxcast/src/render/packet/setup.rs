@@ -180,7 +180,7 @@ mod tests {
     use super::*;
     use crate::camera::{Orbit, Projection};
     use crate::render::clip::Clip;
-    use crate::render::CropBox;
+    use crate::render::raycast::tests::setup_grids;
     use crate::volume::Geometry;
 
     #[test]
@@ -189,20 +189,8 @@ mod tests {
             eprintln!("skipped: this CPU has no AVX2, so the packet setup never runs here");
             return;
         };
-        let rotated = Geometry::with_spacing([23, 17, 9], [1.0, 0.5, 2.0])
-            .unwrap()
-            .with_direction([[0.6, -0.8, 0.0], [0.64, 0.48, 0.6], [-0.48, -0.36, 0.8]])
-            .unwrap();
-        let crop = Clip {
-            crop: Some(CropBox { lo: [3.0, 2.5, 1.0], hi: [12.0, 16.0, 6.5] }),
-            planes: vec![],
-        };
         let mut compared = 0;
-        for (geometry, clip, step) in [
-            (Geometry::new([40, 30, 20]).unwrap(), Clip::default(), 0.5),
-            (rotated.clone(), Clip::default(), 0.37),
-            (rotated, crop, 1.9),
-        ] {
+        for ((geometry, clip), step) in setup_grids().into_iter().zip([0.5, 0.37, 1.9]) {
             let space = RaySpace::new(&geometry, step, &clip);
             // Azimuth 0 and elevation 0 look along a voxel axis: rays parallel to two slabs.
             for (azimuth, elevation) in [(0.0, 0.0), (30.0, 20.0), (137.0, -40.0), (250.0, 75.0)] {
