@@ -179,7 +179,8 @@ fn floor_index(x: f32) -> usize {
     x as usize
 }
 
-/// `⌈x⌉` of a table position (non-negative and finite, below 2²⁴, so exact in f32).
+/// `⌈x⌉` of a table position (non-negative and finite): exact, since `t as f32` is exact
+/// below 2²⁴ and every f32 from there on is a whole number.
 fn ceil_index(x: f32) -> usize {
     let t = x as usize;
     t + usize::from((t as f32) < x)

@@ -638,7 +638,7 @@ impl Frame<'_> {
 /// What the ordered walk of MIP and MinIP needs besides the ray.
 struct Ordered<'a> {
     grid: &'a SkipGrid<'a>,
-    superblocks: &'a Superblocks,
+    superblocks: &'a Superblocks<'a>,
     /// Runs reduced eight samples at a time, where the CPU and the voxels allow.
     lanes: Option<&'a super::packet::RunExtremum<'a>>,
     extreme: Extreme,

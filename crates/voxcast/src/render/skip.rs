@@ -16,7 +16,7 @@
 
 use glam::Vec3;
 
-use crate::volume::{Macrocells, MACROCELL};
+use crate::volume::{Macrocells, MACROCELL, SUPERBLOCK};
 
 /// What an integrator may know about a block when it decides whether to skip it.
 #[derive(Debug, Clone, Copy)]
@@ -142,40 +142,29 @@ impl<'a> SkipGrid<'a> {
     }
 
     /// The grid of superblocks of [`SUPERBLOCK`]³ macrocells over the same volume.
-    pub fn superblocks(&self) -> Superblocks {
-        let [mx, my, mz] = self.dims;
-        let dims = self.dims.map(|n| n.div_ceil(SUPERBLOCK));
-        let mut ranges = vec![[f32::INFINITY, f32::NEG_INFINITY]; dims.iter().product()];
-        for c in 0..mz {
-            for b in 0..my {
-                for a in 0..mx {
-                    let r = self.cells.ranges()[self.cells.index(a, b, c)];
-                    let (sa, sb, sc) = (a / SUPERBLOCK, b / SUPERBLOCK, c / SUPERBLOCK);
-                    let s = &mut ranges[sa + dims[0] * (sb + dims[1] * sc)];
-                    *s = [s[0].min(r[0]), s[1].max(r[1])];
-                }
-            }
+    pub fn superblocks(&self) -> Superblocks<'a> {
+        Superblocks {
+            dims: self.cells.superblock_dims(),
+            hi: self.hi,
+            cell_hi: self.cell_hi,
+            ranges: self.cells.superblock_ranges(),
         }
-        Superblocks { dims, hi: self.hi, cell_hi: self.cell_hi, ranges }
     }
 }
-
-/// Macrocells per superblock side.
-pub const SUPERBLOCK: usize = 4;
 
 /// The value ranges of blocks of [`SUPERBLOCK`]³ macrocells, for walks that judge long
 /// stretches of a ray first (the ordered MIP walk): a superblock holds exactly the
 /// macrocells `SUPERBLOCK·s … SUPERBLOCK·s + SUPERBLOCK − 1` per axis, and its range is the
-/// union of theirs.
+/// union of theirs ([`Macrocells::superblock_ranges`]).
 #[derive(Debug, Clone)]
-pub(crate) struct Superblocks {
+pub(crate) struct Superblocks<'a> {
     dims: [usize; 3],
     hi: [f32; 3],
     cell_hi: [usize; 3],
-    ranges: Vec<[f32; 2]>,
+    ranges: &'a [[f32; 2]],
 }
 
-impl Superblocks {
+impl Superblocks<'_> {
     const CELLS: usize = SUPERBLOCK * MACROCELL;
 
     /// The range of the superblock whose cells hold the sample at `p`, and its coordinates.

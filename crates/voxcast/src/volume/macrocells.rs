@@ -16,12 +16,18 @@ use crate::with_voxels;
 /// Cells per macrocell side.
 pub const MACROCELL: usize = 8;
 
-/// Value ranges per macrocell, plain and dilated by one block in every direction.
+/// Macrocells per superblock side ([`Macrocells::superblock_ranges`]).
+pub const SUPERBLOCK: usize = 4;
+
+/// Value ranges per macrocell, plain and dilated by one block in every direction, and per
+/// superblock of [`SUPERBLOCK`]³ macrocells.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Macrocells {
     dims: [usize; 3],
     ranges: Vec<[f32; 2]>,
     dilated: Vec<[f32; 2]>,
+    superblock_dims: [usize; 3],
+    superblocks: Vec<[f32; 2]>,
 }
 
 impl Macrocells {
@@ -29,7 +35,19 @@ impl Macrocells {
     pub fn build(volume: &Volume) -> Macrocells {
         let (dims, ranges) = scan(volume, MACROCELL);
         let dilated = dilate(&ranges, dims);
-        Macrocells { dims, ranges, dilated }
+        let (superblock_dims, superblocks) = unite(&ranges, dims, SUPERBLOCK);
+        Macrocells { dims, ranges, dilated, superblock_dims, superblocks }
+    }
+
+    /// Superblocks per axis.
+    pub fn superblock_dims(&self) -> [usize; 3] {
+        self.superblock_dims
+    }
+
+    /// `[min, max]` over each superblock: macrocells `SUPERBLOCK·s … SUPERBLOCK·s +
+    /// SUPERBLOCK − 1` per axis (within the grid), x fastest.
+    pub fn superblock_ranges(&self) -> &[[f32; 2]] {
+        &self.superblocks
     }
 
     /// Macrocells per axis.
@@ -157,6 +175,19 @@ fn scan(volume: &Volume, size: usize) -> ([usize; 3], Vec<[f32; 2]>) {
     let n = volume.dims();
     let dims = block_dims(n, size);
     (dims, with_voxels!(volume.data(), v => widened_ranges(v, n, dims, size, 0)))
+}
+
+/// The union of the ranges of each block of `size`³ blocks of a grid of `dims` blocks,
+/// and the coarse grid's dims.
+fn unite(ranges: &[[f32; 2]], dims: [usize; 3], size: usize) -> ([usize; 3], Vec<[f32; 2]>) {
+    let coarse = dims.map(|n| n.div_ceil(size));
+    let mut out = vec![[f32::INFINITY, f32::NEG_INFINITY]; coarse.iter().product()];
+    for (m, r) in ranges.iter().enumerate() {
+        let (a, b, c) = (m % dims[0], (m / dims[0]) % dims[1], m / (dims[0] * dims[1]));
+        let s = &mut out[a / size + coarse[0] * (b / size + coarse[1] * (c / size))];
+        *s = [s[0].min(r[0]), s[1].max(r[1])];
+    }
+    (coarse, out)
 }
 
 fn dilate(ranges: &[[f32; 2]], [mx, my, mz]: [usize; 3]) -> Vec<[f32; 2]> {

@@ -254,6 +254,9 @@ unsafe fn trace_lanes<L: Lanes>(
 /// of any index within the margin of the leader's: `|Δstart| + n·|Δstep|` over the
 /// packet's `n` samples. `None` when no margin is wide enough (or no lane runs).
 fn together(lanes: &[LaneIn; LANES], max_count: u32) -> Option<(LaneIn, usize)> {
+    if max_count == 0 {
+        return None;
+    }
     let live = || lanes.iter().filter(|l| l.count > 0);
     let bounds = |f: fn(&LaneIn) -> Vec3| {
         live()
@@ -274,7 +277,7 @@ fn together(lanes: &[LaneIn; LANES], max_count: u32) -> Option<(LaneIn, usize)> 
     // each lane's cell reads voxels within m of the leader's block. (The leader's samples
     // may leave the grid: clamped, as the lanes' are, they stay as close.)
     let level = FINE_MARGINS.iter().position(|&m| reach <= m as f32 - 1e-2)?;
-    (max_count > 0).then_some((lead, level))
+    Some((lead, level))
 }
 
 /// The leading ray of a packet marched together, in AVX2 lanes, with the fine grid's bounds.

@@ -9,8 +9,8 @@
 //! comes in two forms. Where every lane's sample of an index lies within a margin of
 //! [`FINE_MARGINS`] (at most [`crate::volume::FINE_CELL`] voxels) of a leading ray's —
 //! the centre of the lanes' starts and steps; typical at a voxel per pixel or finer — the
-//! packet walks the leader's fine blocks, whose ranges are widened by that margin, so one
-//! decision covers all eight rays. Elsewhere each lane takes the scalar
+//! packet looks up the leader's fine block sample by sample, its range widened by that
+//! margin, so one decision covers all eight rays. Elsewhere each lane takes the scalar
 //! path's macrocell decision, and the packet leaps when no running lane is in a visible
 //! block. Either way every running lane is sampled otherwise — a lane in an invisible block
 //! then adds exact zeros, so its pixel does not depend on its neighbours.
@@ -34,7 +34,7 @@ use rayon::prelude::*;
 mod avx2;
 mod setup;
 
-use setup::ParallelSetup;
+use setup::{ParallelSetup, RowSegments};
 
 /// Rays per packet.
 pub(crate) const LANES: usize = 8;
@@ -379,11 +379,14 @@ fn trace_tile(
                 let xs = xa..(xa + COLUMNS).min(x1);
                 // (Pixels the view certainly misses skip the ray setup.)
                 let row = kernel.setup.as_ref().map(|setup| {
-                    if xs.clone().all(|x| frame.misses(x, y)) {
-                        return None;
-                    }
-                    let jitter = std::array::from_fn(|i| frame.jitter_at(xa + i, y));
-                    Some((setup.segments(kernel.avx2, xa, y, jitter), setup))
+                    // (Pixels the view certainly misses skip the ray setup.)
+                    let segments = if xs.clone().all(|x| frame.misses(x, y)) {
+                        RowSegments::MISSED
+                    } else {
+                        let jitter = std::array::from_fn(|i| frame.jitter_at(xa + i, y));
+                        setup.segments(kernel.avx2, xa, y, jitter)
+                    };
+                    (setup, segments)
                 });
                 for x in xs {
                     if !frame.lattice.selects(x, y) {
@@ -391,28 +394,8 @@ fn trace_tile(
                     }
                     let slot = (y - y0) * width + (x - x0);
                     let traced = match &row {
-                        Some(None) => None,
-                        Some(Some((row, setup))) => {
-                            let i = x - xa;
-                            (row.kept >> i & 1 == 1).then(|| LaneIn {
-                                start: Vec3::new(row.start[0][i], row.start[1][i], row.start[2][i]),
-                                step: setup.segment_step,
-                                count: row.count[i],
-                                light: setup.light,
-                            })
-                        }
-                        None => {
-                            (!frame.misses(x, y)).then(|| frame.camera.ray(x, y)).and_then(|ray| {
-                                let segment =
-                                    frame.space.clip_offset(&ray, frame.jitter_at(x, y))?;
-                                Some(LaneIn {
-                                    start: segment.start,
-                                    step: segment.step,
-                                    count: segment.count,
-                                    light: -ray.dir.as_vec3(),
-                                })
-                            })
-                        }
+                        Some((setup, segments)) => setup_lane(setup, segments, x - xa),
+                        None => scalar_lane(frame, x, y),
                     };
                     match traced {
                         None => {
@@ -438,6 +421,31 @@ fn trace_tile(
         flush(&mut lanes, &slots, pending, &mut out, &mut stats);
     }
     (out, stats)
+}
+
+/// Lane `i` of a row set up four pixels at a time; `None` where its ray misses.
+fn setup_lane(setup: &ParallelSetup, row: &RowSegments, i: usize) -> Option<LaneIn> {
+    (row.kept >> i & 1 == 1).then(|| LaneIn {
+        start: Vec3::new(row.start[0][i], row.start[1][i], row.start[2][i]),
+        step: setup.segment_step,
+        count: row.count[i],
+        light: setup.light,
+    })
+}
+
+/// The lane of pixel (x, y) from the scalar setup; `None` where its ray misses.
+fn scalar_lane(frame: &Frame<'_>, x: usize, y: usize) -> Option<LaneIn> {
+    if frame.misses(x, y) {
+        return None;
+    }
+    let ray = frame.camera.ray(x, y);
+    let segment = frame.space.clip_offset(&ray, frame.jitter_at(x, y))?;
+    Some(LaneIn {
+        start: segment.start,
+        step: segment.step,
+        count: segment.count,
+        light: -ray.dir.as_vec3(),
+    })
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -34,6 +34,10 @@ pub(crate) struct RowSegments {
 }
 
 impl RowSegments {
+    /// A row whose rays all miss.
+    pub const MISSED: RowSegments =
+        RowSegments { start: [[0.0; ROW]; 3], count: [0; ROW], kept: 0 };
+
     /// Pixel `i`'s segment, `step` being the rays' shared one.
     #[cfg(test)]
     fn segment(&self, i: usize, step: Vec3) -> Option<Segment> {
