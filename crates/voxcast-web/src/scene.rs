@@ -24,8 +24,8 @@ use voxcast::Volume;
 
 use crate::ApiError;
 
-/// The mode names the viewer offers when the library's [`Mode`] parses them (DESIGN.md's
-/// list), so a mode the library gains appears on the page by itself.
+/// The mode names the viewer offers when the library's [`Mode`] parses them (the list in
+/// docs/conventions.md, "Names"), so a mode the library gains appears on the page by itself.
 pub const MODE_NAMES: &[&str] = &["dvr", "mip", "minip", "lmip", "average", "iso", "slice"];
 
 /// The default image size (the CLI's).

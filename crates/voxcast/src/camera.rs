@@ -1,6 +1,6 @@
 //! Cameras: orthographic and perspective rays per pixel, in world space.
 //!
-//! Two ways to build one (DESIGN.md, "Axis views" and "Orbit views"):
+//! Two ways to build one (docs/conventions.md, "Axis views" and "Orbit views"):
 //! - [`Camera::axis_view`]: an orthographic projection along a voxel axis in array order,
 //!   one pixel per voxel by default, pixel centres on voxel centres.
 //! - [`Camera::orbit`]: VTK's camera — focal point at the centre of the bounds, starting on
@@ -330,9 +330,9 @@ impl Camera {
         }
     }
 
-    /// The orthographic view along a voxel axis (DESIGN.md, "Axis views"). `size` `None`
-    /// gives one pixel per voxel with pixel centres on voxel centres; a size stretches the
-    /// same extent (voxel −½ to n − ½) over the given pixels.
+    /// The orthographic view along a voxel axis (docs/conventions.md, "Axis views"). `size`
+    /// `None` gives one pixel per voxel with pixel centres on voxel centres; a size stretches
+    /// the same extent (voxel −½ to n − ½) over the given pixels.
     pub fn axis_view(
         geometry: &Geometry,
         view: AxisView,

@@ -1,7 +1,7 @@
 //! Compositing: the emission–absorption "over" operator and the projections.
 //!
 //! Colours are associated (premultiplied): a sample of colour `C_s` and opacity `α'`
-//! contributes `α'·C_s` (DESIGN.md, "Compositing").
+//! contributes `α'·C_s` (docs/conventions.md, "Compositing").
 //! - Front to back: `C ← C + (1 − A)·α'·C_s`, `A ← A + (1 − A)·α'`, stopping once `A` reaches
 //!   the early-ray-termination threshold; the background is then added behind.
 //! - Back to front: starting from the background, `C ← α'·C_s + (1 − α')·C`.
@@ -327,7 +327,7 @@ mod tests {
     const G: Vec3 = Vec3::new(0.0, 1.0, 0.0);
     const C: Vec3 = Vec3::new(0.0, 1.0, 1.0);
 
-    /// The three worked examples of DESIGN.md, both orders.
+    /// The three worked examples of docs/conventions.md, "Compositing", both orders.
     #[test]
     fn design_worked_examples() {
         let cases: [(&[(Vec3, f32)], Vec4); 3] = [

@@ -1,11 +1,12 @@
 //! Slices: a plane through the volume, trilinearly interpolated onto a 2D grid of pixels.
 //!
 //! Two kinds of plane ([`SlicePlane`]):
-//! - **Axis**: voxel plane `index` across `axis`, in array order as DESIGN.md's axis views —
-//!   across z the image is `[row j][column i]`, across y `[row k][column i]`, across x
-//!   `[row k][column j]`, row 0 at the top. Without a size there is one pixel per voxel with
-//!   pixel centres on voxel centres, so the slice *is* the voxel plane; a size stretches the
-//!   same extent (voxel −½ to n − ½) over the pixels, as `Camera::axis_view` does.
+//! - **Axis**: voxel plane `index` across `axis`, in array order as the axis views
+//!   (docs/conventions.md, "Axis views") — across z the image is `[row j][column i]`, across y
+//!   `[row k][column i]`, across x `[row k][column j]`, row 0 at the top. Without a size there
+//!   is one pixel per voxel with pixel centres on voxel centres, so the slice *is* the voxel
+//!   plane; a size stretches the same extent (voxel −½ to n − ½) over the pixels, as
+//!   `Camera::axis_view` does.
 //! - **Oblique**: the plane through `origin` with `normal`, both in world coordinates. The
 //!   in-plane basis is chosen deterministically: with n̂ the unit normal, the world axis
 //!   along which |n̂| is largest is dropped (the first of equals), and the two others, in

@@ -52,8 +52,9 @@ fn to_u8(c: f32) -> u8 {
     (c.clamp(0.0, 1.0) * 255.0).round() as u8
 }
 
-/// Beer–Lambert on a homogeneous slab: C·(1 − (1 − α)^(n·Δs)) exactly as DESIGN.md counts
-/// the samples, and the error to C·(1 − e^(−κL)) falls with the step.
+/// Beer–Lambert on a homogeneous slab: C·(1 − (1 − α)^(n·Δs)) exactly as the samples are
+/// counted (docs/conventions.md, "Sampling"), and the error to C·(1 − e^(−κL)) falls with the
+/// step.
 #[test]
 fn homogeneous_slab_follows_beer_lambert() {
     let (alpha, color) = (0.2f32, [1.0f32, 0.5, 0.25]);
@@ -90,7 +91,8 @@ fn homogeneous_slab_follows_beer_lambert() {
 }
 
 /// `--view z --mode mip` is the column maximum over z (numpy's `vol.max(axis=0)`) exactly, and
-/// the other axis views reduce their own axes with the pixel layout of DESIGN.md.
+/// the other axis views reduce their own axes with the pixel layout of docs/conventions.md,
+/// "Axis views".
 #[test]
 fn axis_view_mip_is_the_column_maximum() {
     let volume = random_u8([7, 5, 9], 3);

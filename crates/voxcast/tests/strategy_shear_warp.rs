@@ -616,9 +616,9 @@ fn uneven() -> Volume {
 
 /// Axis views put pixel centres on voxel centres and rays along a voxel axis: no shear, an
 /// identity warp, one sample per voxel. DVR then equals the ray caster at step 1 (the same
-/// voxel centres, classified alike), and MIP the maximum along the axis (DESIGN.md, "Axis
-/// views"), for every axis and sense; a MIP TF that hides the low values skips voxels and
-/// still agrees. Measured: DVR within 1.2e-7 of ray casting, MIP exact; tolerance 1e-6.
+/// voxel centres, classified alike), and MIP the maximum along the axis (docs/conventions.md,
+/// "Axis views"), for every axis and sense; a MIP TF that hides the low values skips voxels
+/// and still agrees. Measured: DVR within 1.2e-7 of ray casting, MIP exact; tolerance 1e-6.
 #[test]
 fn axis_views_are_exact() {
     let volume = uneven();

@@ -1,8 +1,9 @@
 //! The baked transfer function: a lookup table of colour and step-corrected opacity.
 //!
-//! Opacity correction (DESIGN.md, "Transfer functions"): a TF opacity α is that of a slab of
-//! thickness `unit_distance`; at a step Δs the opacity used is `α' = 1 − (1 − α)^(Δs/unit)`.
-//! The table stores α' per entry, so the inner loop does one lookup and one lerp.
+//! Opacity correction (docs/conventions.md, "Transfer functions"): a TF opacity α is that of
+//! a slab of thickness `unit_distance`; at a step Δs the opacity used is
+//! `α' = 1 − (1 − α)^(Δs/unit)`. The table stores α' per entry, so the inner loop does one
+//! lookup and one lerp.
 
 use glam::Vec4;
 

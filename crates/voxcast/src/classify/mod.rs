@@ -2,9 +2,10 @@
 //!
 //! - [`TransferFunction`]: colour and opacity control points over data values (in the data's
 //!   own units, e.g. Hounsfield units), piecewise linear in RGB between them and clamped
-//!   outside (DESIGN.md, "Transfer functions"). An opacity α is that of a slab of thickness
-//!   [`TransferFunction::unit_distance`] (default: one voxel of the smallest spacing); the
-//!   renderer corrects it to its step Δs as α' = 1 − (1 − α)^(Δs / unit_distance).
+//!   outside (docs/conventions.md, "Transfer functions"). An opacity α is that of a slab of
+//!   thickness [`TransferFunction::unit_distance`] (default: one voxel of the smallest
+//!   spacing); the renderer corrects it to its step Δs as
+//!   α' = 1 − (1 − α)^(Δs / unit_distance).
 //! - [`GradientOpacity`]: Levoy's surface emphasis, an opacity factor over gradient
 //!   magnitude.
 //! - Files: [`TransferFunction::from_json_str`] reads voxcast's JSON ([`json`]) or a

@@ -7,10 +7,11 @@
 //!
 //!   α = 1 − exp(−∫₀^Δs κ(s(x)) dx),  C = ∫₀^Δs C(s(x)) κ(s(x)) exp(−∫₀^x κ) dx,
 //!
-//! with κ = −ln(1 − α_tf)/unit_distance (DESIGN.md). The integrals are evaluated by
-//! compositing `m` equal sub-slabs, `m` growing with |s_b − s_f| so that every transfer-function
-//! feature between the two values is crossed (one sub-slab per fine-table entry passed). A
-//! constant transfer function gives exactly the post-classified slab `1 − (1 − α)^(Δs/unit)`.
+//! with κ = −ln(1 − α_tf)/unit_distance (docs/conventions.md, "Transfer functions"). The
+//! integrals are evaluated by compositing `m` equal sub-slabs, `m` growing with |s_b − s_f| so
+//! that every transfer-function feature between the two values is crossed (one sub-slab per
+//! fine-table entry passed). A constant transfer function gives exactly the post-classified
+//! slab `1 − (1 − α)^(Δs/unit)`.
 
 use glam::Vec4;
 

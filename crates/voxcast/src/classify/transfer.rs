@@ -1,5 +1,5 @@
 //! The transfer-function model: colour and opacity control points, piecewise linear between
-//! them and clamped outside (DESIGN.md, "Transfer functions").
+//! them and clamped outside (docs/conventions.md, "Transfer functions").
 
 use super::error::{check_finite, check_unit, shown, PointList, TfError, RGB_FIELDS};
 use super::gradient_opacity::GradientOpacity;

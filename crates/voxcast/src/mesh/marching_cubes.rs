@@ -3,7 +3,7 @@
 //! Lorensen & Cline, "Marching cubes: a high resolution 3D surface construction algorithm"
 //! (SIGGRAPH 1987), with the face ambiguity resolved by the asymptotic decider (Nielson &
 //! Hamann 1991); the case table and its source are described in the `table` module. Cells
-//! are the cubes between eight voxel centres (node data, DESIGN.md "Grid").
+//! are the cubes between eight voxel centres (node data, docs/conventions.md, "Grid").
 //!
 //! - A corner is *above* when its value is greater than the iso value, *below* otherwise.
 //! - Each cut edge gets exactly one vertex, shared by the four cells around the edge, at the

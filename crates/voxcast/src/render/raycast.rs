@@ -2,9 +2,9 @@
 //!
 //! Each ray is clipped to the bounds (first voxel centre to last; or the crop box) and the
 //! clip planes at `t0 … t1`; its samples lie at `t0 + i·Δs`, `i = 0 … n − 1`,
-//! `n = ⌊(t1 − t0)/Δs⌋ + 1` (DESIGN.md, "Sampling"), with Δs the step in voxels times the
-//! smallest spacing. Back to front visits the same samples in reverse. Pixels depend only on
-//! their own ray, so any thread count gives the same image.
+//! `n = ⌊(t1 − t0)/Δs⌋ + 1` (docs/conventions.md, "Sampling"), with Δs the step in voxels
+//! times the smallest spacing. Back to front visits the same samples in reverse. Pixels depend
+//! only on their own ray, so any thread count gives the same image.
 
 use glam::{DMat3, DVec3, Vec3, Vec4};
 use rayon::prelude::*;

@@ -25,11 +25,11 @@
 //! Each pixel's ray is clipped to the bounds, the crop box and the clip planes as the ray
 //! caster clips it ([`RaySpace`]); a plane is drawn at a pixel only where it cuts the kept part
 //! of the volume. Opacity is corrected for the plane distance along the ray
-//! (`α' = 1 − (1 − α)^(Δ/unit)`, DESIGN.md): the table is baked for the distance along the
-//! central ray and a pixel whose distance differs (perspective) corrects its samples by the
-//! ratio. Classification, shading (the gradient of the same filter at the sample, the light at
-//! the eye), gradient opacity and compositing are the ray caster's own pieces ([`Emission`]),
-//! so only the sampling positions differ.
+//! (`α' = 1 − (1 − α)^(Δ/unit)`, docs/conventions.md, "Transfer functions"): the table is
+//! baked for the distance along the central ray and a pixel whose distance differs
+//! (perspective) corrects its samples by the ratio. Classification, shading (the gradient of
+//! the same filter at the sample, the light at the eye), gradient opacity and compositing are
+//! the ray caster's own pieces ([`Emission`]), so only the sampling positions differ.
 //!
 //! **Order.** With [`Order::BackToFront`] the planes are blended farthest first over the
 //! background, as the GPU blends them; with [`Order::FrontToBack`] (the default) nearest

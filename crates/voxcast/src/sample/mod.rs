@@ -1,7 +1,8 @@
 //! Reconstruction: the value and the gradient of the field at a voxel-space point.
 //!
 //! Points are in voxel space: (i, j, k) as reals, voxel centres at the integers, bounds
-//! `[0, n − 1]` per axis (DESIGN.md, "Grid"). Points outside are clamped to the bounds.
+//! `[0, n − 1]` per axis (docs/conventions.md, "Grid"). Points outside are clamped to the
+//! bounds.
 //!
 //! Gradients are central differences of the reconstructed field in world units per axis,
 //! `(f(p + e) − f(p − e)) / 2h` with h one voxel (the spacing) — exact for a linear field

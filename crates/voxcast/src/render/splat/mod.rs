@@ -16,17 +16,17 @@
 //! `Σ w·α'`, w the footprint weight); each finished sheet is composited over the image
 //! ("over", front to back, [`FrontToBack`]), so the kernels of different sheets never mix
 //! colours. The opacity is corrected for the sheets' distance along the ray,
-//! `Δ = 1/|d_k|` world units for the voxel-space ray direction `d` (DESIGN.md:
-//! `α' = 1 − (1 − α)^(Δ/unit)`); in perspective each voxel uses its own ray's Δ. The kernel
-//! sums to 1 over a sheet within 0.25 %, so a homogeneous interior gets the ray caster's
-//! opacity per unit length. With [`Order::BackToFront`] the sheets go farthest first over the
-//! background.
+//! `Δ = 1/|d_k|` world units for the voxel-space ray direction `d` (docs/conventions.md,
+//! "Transfer functions": `α' = 1 − (1 − α)^(Δ/unit)`); in perspective each voxel uses its own
+//! ray's Δ. The kernel sums to 1 over a sheet within 0.25 %, so a homogeneous interior gets the
+//! ray caster's opacity per unit length. With [`Order::BackToFront`] the sheets go farthest
+//! first over the background.
 //!
 //! **Bounds.** As for every strategy, the volume ends at the first and last voxel centres
-//! (DESIGN.md): a pixel takes a sheet only where its ray crosses the sheet inside them, and
-//! each sheet is padded with copies of its border voxels (the samplers' clamping) so that its
-//! footprints still sum to 1 up to the border. Along the stack axis the sheets themselves end
-//! at the first and last voxel.
+//! (docs/conventions.md, "Grid"): a pixel takes a sheet only where its ray crosses the sheet
+//! inside them, and each sheet is padded with copies of its border voxels (the samplers'
+//! clamping) so that its footprints still sum to 1 up to the border. Along the stack axis the
+//! sheets themselves end at the first and last voxel.
 //!
 //! **Early termination.** Pixels whose opacity has reached the threshold take no more
 //! footprints; a tile whose pixels all have stops, and a voxel is shaded only when one of
@@ -392,9 +392,10 @@ impl<'a> Splatter<'a> {
                 }
             }
             let Some([bx0, by0, bx1, by1]) = buffer.touched.take() else { continue };
-            // The volume ends at the first and last voxel centres (DESIGN.md): a pixel takes
-            // the sheet only where its ray crosses the sheet inside them. Skip the test where
-            // the whole box is inside (the map is projective, so its corners decide).
+            // The volume ends at the first and last voxel centres (docs/conventions.md,
+            // "Grid"): a pixel takes the sheet only where its ray crosses the sheet inside
+            // them. Skip the test where the whole box is inside (the map is projective, so its
+            // corners decide).
             let inside = |x: usize, y: usize| {
                 map.at((tile.x0 + x) as f64, (tile.y0 + y) as f64).is_some_and(|(u, v)| {
                     let eps = 1e-6;

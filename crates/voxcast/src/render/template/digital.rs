@@ -20,7 +20,7 @@
 //!   crosses two planes at once (a 45° view) the voxel in between stands for zero length.
 //!
 //! The lengths sum to `n` slices for every connectivity, as the `n` samples of ray casting at a
-//! step of one slice do (DESIGN.md, "Sampling").
+//! step of one slice do (docs/conventions.md, "Sampling").
 
 use glam::DVec3;
 
