@@ -117,3 +117,54 @@ async fn the_exported_scene_renders_in_the_cli_as_in_the_viewer() {
         assert_eq!(differing, 0, "{name}: the viewer's frame must be bitwise the CLI's image");
     }
 }
+
+/// The viewer's export and `voxcast render --save-scene` write the same type, the one scene
+/// model: the CLI, reading the viewer's export, saves back exactly that scene, and both files
+/// render the viewer's pixels.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_viewer_export_and_save_scene_are_one_scene() {
+    const INPUT: &str = "phantom:hydrogen:40";
+    let config = ServerConfig { port: 0, input: Some(INPUT.into()), ..ServerConfig::default() };
+    let server = Server::bind(config).await.expect("server");
+    let addr = server.local_addr().expect("addr");
+    tokio::spawn(server.run());
+    let dir = std::env::temp_dir().join(format!("voxcast-serve-save-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let tf = json!({"color": [[0, 0.2, 0.3, 0.9], [1, 1, 0.9, 0.6]],
+                    "opacity": [[0, 0], [0.3, 0.05], [1, 0.4]]});
+    for scene in [
+        json!({"size": "64x48", "azimuth": 25, "elevation": -10, "shading": true, "jitter": true}),
+        json!({"mode": "lmip", "lmip-threshold": 0.01, "view": "-y", "background": "#102030"}),
+        json!({"mode": "slice", "slice-normal": [1, 1, 0], "projection": "perspective"}),
+    ] {
+        let request = json!({"scene": scene, "tf": tf, "format": "png"});
+        let (status, body) = post(addr, "/api/scene", &request).await;
+        assert_eq!(status, 200, "{}", String::from_utf8_lossy(&body));
+        let exported: Value = serde_json::from_slice(&body).expect("JSON");
+        let (_, frame) = post(addr, "/api/render", &request).await;
+        std::fs::write(dir.join("voxcast-scene.json"), exported["scene"].to_string()).expect("w");
+        std::fs::write(dir.join("voxcast-scene.tf.json"), exported["tf"].as_str().expect("tf"))
+            .expect("write");
+        let run = |args: &[&str]| {
+            let out = Command::new(env!("CARGO_BIN_EXE_voxcast"))
+                .current_dir(&dir)
+                .args(args)
+                .output()
+                .expect("runs");
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        };
+        run(&["render", "--scene-file", "voxcast-scene.json", "--save-scene", "saved.json"]);
+        run(&["render", "--scene-file", "saved.json", "-o", "again.png"]);
+        let read = |name: &str| {
+            let text = std::fs::read_to_string(dir.join(name)).expect("read");
+            voxcast_scene::Scene::from_json_str(&text).expect("a scene")
+        };
+        let (viewer, saved) = (read("voxcast-scene.json"), read("saved.json"));
+        assert_eq!(viewer, saved, "{scene}: the CLI saves back the viewer's scene");
+        assert_eq!(viewer.version, Some(voxcast_scene::SCENE_VERSION));
+        let (a, w, h) = rgb(&frame);
+        let (b, cw, ch) = rgb(&std::fs::read(dir.join("again.png")).expect("png"));
+        assert_eq!((w, h), (cw, ch), "{scene}");
+        assert!(a == b, "{scene}: the saved scene renders the viewer's pixels");
+    }
+}

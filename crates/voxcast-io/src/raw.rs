@@ -24,6 +24,28 @@ pub enum Endian {
     Big,
 }
 
+impl std::fmt::Display for Endian {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Endian::Little => "little",
+            Endian::Big => "big",
+        })
+    }
+}
+
+impl serde::Serialize for Endian {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Endian {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = <String as serde::Deserialize>::deserialize(d)?;
+        text.parse().map_err(<D::Error as serde::de::Error>::custom)
+    }
+}
+
 impl std::str::FromStr for Endian {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {

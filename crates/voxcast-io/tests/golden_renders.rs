@@ -45,7 +45,7 @@ fn datasets() -> Vec<(&'static str, &'static str, RawOptions)> {
 fn frame(volume: &voxcast::Volume, mode: Mode) -> Image {
     let range = volume.value_range();
     let (tf, shading) = match mode {
-        Mode::Dvr => (preset("grey", &range).unwrap(), Some(BlinnPhong::default())),
+        Mode::Dvr(_) => (preset("grey", &range).unwrap(), Some(BlinnPhong::default())),
         _ => (TransferFunction::grey_ramp(range.min, range.max), None),
     };
     let orbit = Orbit { azimuth: 30.0, elevation: 20.0, ..Orbit::default() };
@@ -86,7 +86,7 @@ fn every_dataset_renders_like_its_golden_image() {
         let input = data.join(file);
         let volume =
             open_volume(input.to_str().unwrap(), &raw).unwrap_or_else(|e| panic!("{name}: {e}"));
-        for (mode, tag) in [(Mode::Mip, "mip"), (Mode::Dvr, "dvr")] {
+        for (mode, tag) in [(Mode::Mip, "mip"), (Mode::default(), "dvr")] {
             let actual = encode_png(&frame(&volume, mode), BitDepth::Eight, false).unwrap();
             let golden = golden_dir.join(format!("{name}-{tag}.png"));
             if update {

@@ -59,7 +59,8 @@ fn average_matches_ray_casting_on_real_data() {
                 ..RenderSettings::default()
             };
             let (f, _) = fourier.project(camera, &tf, &settings(Strategy::Fourier, 0.5)).unwrap();
-            let (r, _) = render(&volume, camera, &tf, &settings(Strategy::RayCast, 0.25)).unwrap();
+            let (r, _) =
+                render(&volume, camera, &tf, &settings(Strategy::default(), 0.25)).unwrap();
             let (e, m) = (rmse(&f, &r), max_difference(&f, &r));
             let psnr = -20.0 * e.log10();
             report.push(format!("{name} {view}: RMSE {e:.2e} (PSNR {psnr:.1} dB), max {m:.2e}"));

@@ -82,7 +82,7 @@ fn object_order_strategies_agree_with_ray_casting_on_real_data() {
                     ));
                 }
             }
-            s.strategy = Strategy::RayCast;
+            s.strategy = Strategy::default();
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
@@ -111,7 +111,8 @@ fn print_frame_times() {
     for (name, (volume, tf)) in &scenes {
         let orbit = Orbit { azimuth: 30.0, elevation: 20.0, ..Orbit::default() };
         let camera = Camera::orbit(volume.geometry(), &orbit, 512, 512).unwrap();
-        for strategy in [Strategy::RayCast, Strategy::Splat, Strategy::Slice2d, Strategy::Slice3d] {
+        for strategy in [Strategy::default(), Strategy::Splat, Strategy::Slice2d, Strategy::Slice3d]
+        {
             let s = RenderSettings { strategy, ..RenderSettings::default() };
             let (_, stats) = render(volume, &camera, tf, &s).unwrap();
             let mut times: Vec<f64> = (0..5)

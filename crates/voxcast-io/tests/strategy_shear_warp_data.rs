@@ -49,7 +49,7 @@ fn compare(
     let sw = RenderSettings { strategy: Strategy::ShearWarp, shading, ..RenderSettings::default() };
     let f = Factorization::new(volume.geometry(), &camera).unwrap();
     let step = f.sample_distance() / volume.geometry().min_spacing();
-    let rc = RenderSettings { strategy: Strategy::RayCast, step, ..sw.clone() };
+    let rc = RenderSettings { strategy: Strategy::default(), step, ..sw.clone() };
     let (a, _) = render(volume, &camera, tf, &sw).unwrap();
     let (b, _) = render(volume, &camera, tf, &rc).unwrap();
     rmse(&a, &b)

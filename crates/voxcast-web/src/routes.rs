@@ -24,13 +24,12 @@ use serde::Deserialize;
 use serde_json::{json, Value};
 
 use voxcast::classify::{preset, TransferFunction, PRESET_NAMES};
-use voxcast::render::Mode;
+use voxcast::render::ModeKind;
+use voxcast_scene::{Scene, DEFAULT_SIZE};
 
 use crate::encode::{encode, Format, DEFAULT_JPEG_QUALITY};
 use crate::queue::RenderJob;
-use crate::scene::{
-    available_modes, mode_options, SceneOptions, SlicePlacement, View, DEFAULT_SIZE, SHADING_MODES,
-};
+use crate::scene::{bad, check_request, export, mode_options, SlicePlacement};
 use crate::{assets, ApiError, AppState};
 
 type Shared = State<Arc<AppState>>;
@@ -63,9 +62,9 @@ pub(crate) fn router(state: Arc<AppState>) -> Router {
 pub struct FrameRequest {
     /// The volume: absent for the server's own, `phantom:…`, or a path under the data dir.
     pub volume: Option<String>,
-    /// The scene options, with the CLI's scene-file names.
+    /// The scene: the type of `voxcast render --scene-file`, with its names.
     #[serde(default)]
-    pub scene: SceneOptions,
+    pub scene: Scene,
     /// The transfer function, inline, in any format the CLI reads.
     pub tf: Option<Value>,
     /// The slice plane placed by the page's controls (slice mode), instead of
@@ -117,9 +116,9 @@ async fn info(
     let entry = s.volumes.get(q.volume.as_deref()).await?;
     let v = &entry.volume;
     let range = v.value_range();
-    let modes = available_modes();
-    let having = |f: fn(Mode) -> bool| -> Vec<&str> {
-        modes.iter().copied().filter(|m| m.parse::<Mode>().is_ok_and(f)).collect()
+    let modes = ModeKind::ALL;
+    let having = |f: fn(ModeKind) -> bool| -> Vec<ModeKind> {
+        modes.iter().copied().filter(|&m| f(m)).collect()
     };
     let g = v.geometry();
     let corners = g.world_corners();
@@ -134,9 +133,9 @@ async fn info(
         "range": range,
         "histogram": entry.histogram,
         "modes": modes,
-        "projections": having(Mode::is_projection),
-        "raw_opacity": having(Mode::uses_raw_opacity),
-        "shading_modes": SHADING_MODES,
+        "projections": having(ModeKind::is_projection),
+        "raw_opacity": having(ModeKind::uses_raw_opacity),
+        "shading_modes": having(ModeKind::is_shaded),
         "world_bounds": { "lo": lo.to_array(), "hi": hi.to_array() },
         "world_center": g.world_center().to_array(),
         "mode_options": mode_options(&range),
@@ -174,7 +173,8 @@ async fn normalize_tf(
 ) -> Result<Response, ApiError> {
     let Query(q) = q.map_err(query_rejection)?;
     let entry = s.volumes.get(q.volume.as_deref()).await?;
-    let tf = SceneOptions::default().transfer_function(Some(&body), &entry.volume.value_range())?;
+    let range = entry.volume.value_range();
+    let tf = Scene::default().transfer_function(&range, Some(&body)).map_err(bad)?;
     Ok(json_text(tf.to_json_string()))
 }
 
@@ -189,14 +189,14 @@ async fn stats(State(s): Shared) -> Json<Value> {
 /// A request made ready: the job, and the scene it renders (the slice placement resolved).
 struct Prepared {
     job: RenderJob,
-    scene: SceneOptions,
+    scene: Scene,
 }
 
 /// Turns a request into a job: the volume, validated settings, camera, size and TF.
 async fn prepare(s: &AppState, req: &FrameRequest) -> Result<Prepared, ApiError> {
-    req.scene.check_request()?;
-    req.scene.settings()?;
-    let view = req.scene.view()?;
+    check_request(&req.scene)?;
+    req.scene.check().map_err(bad)?;
+    let view = req.scene.view().map_err(bad)?;
     if req.client.as_ref().is_some_and(|c| c.len() > MAX_CLIENT_ID) {
         return Err(ApiError::bad_request(format!("client id longer than {MAX_CLIENT_ID}")));
     }
@@ -204,7 +204,7 @@ async fn prepare(s: &AppState, req: &FrameRequest) -> Result<Prepared, ApiError>
     let geometry = volume.volume.geometry();
     let mut scene = req.scene.clone();
     if let Some(placement) = &req.slice {
-        if scene.mode()? != Mode::Slice {
+        if scene.mode_kind() != ModeKind::Slice {
             return Err(ApiError::bad_request("slice applies to mode slice"));
         }
         if scene.slice_origin.is_some() || scene.slice_normal.is_some() {
@@ -215,20 +215,11 @@ async fn prepare(s: &AppState, req: &FrameRequest) -> Result<Prepared, ApiError>
         let (origin, normal) = placement.resolve(geometry, &view)?;
         (scene.slice_origin, scene.slice_normal) = (Some(origin), Some(normal));
     }
-    let size = match (scene.size()?, view) {
-        (Some(size), _) => size,
-        (None, View::Orbit(_)) => DEFAULT_SIZE,
-        (None, View::Axis(axis)) => {
-            let (c, r) = axis.image_axes();
-            let dims = volume.volume.dims();
-            (dims[c], dims[r])
-        }
-    };
+    let size = scene.image_size(geometry).map_err(bad)?;
     s.limits.check_size(size.0, size.1)?;
-    let camera = scene.camera(geometry, &view, Some(size))?;
-    let settings = scene.settings_for(&volume.volume)?;
     let tf_text = req.tf.as_ref().map(Value::to_string);
-    let tf = scene.transfer_function(tf_text.as_deref(), &volume.volume.value_range())?;
+    let frame = scene.resolve(&volume.volume, tf_text.as_deref()).map_err(bad)?;
+    let (settings, camera, tf) = (frame.settings, frame.camera, frame.transfer);
     let (client, seq) = (req.client.clone(), req.seq.unwrap_or(0));
     Ok(Prepared { job: RenderJob { volume, settings, tf, camera, client, seq }, scene })
 }
@@ -288,9 +279,8 @@ async fn scene(
     if !plain {
         return Err(ApiError::bad_request("tf-file must be a plain file name"));
     }
-    let size = (job.camera.width(), job.camera.height());
     let volume = &job.volume;
-    let scene = scene.export(&volume.scene_input, &volume.volume, size, &tf_file)?;
+    let scene = export(&scene, &volume.scene_input, &volume.volume, &job.camera, &tf_file)?;
     Ok(Json(json!({
         "scene": scene,
         "tf": job.tf.to_json_string(),

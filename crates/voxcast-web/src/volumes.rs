@@ -13,8 +13,8 @@ use voxcast_io::open::PHANTOM_PREFIX;
 use voxcast_io::{open_volume, Endian, RawOptions};
 
 use crate::limits::{canonical_data_dir, resolve_in};
-use crate::scene::SceneOptions;
 use crate::{ApiError, Limits, WebError};
+use voxcast_scene::Scene;
 
 /// Bins of the histogram the page draws behind the opacity curve.
 pub const HISTOGRAM_BINS: usize = 256;
@@ -35,7 +35,7 @@ pub struct VolumeEntry {
     /// Its histogram over its value range ([`HISTOGRAM_BINS`] bins).
     pub histogram: Histogram,
     /// The `input` and raw-layout fields that make `voxcast render` open the same volume.
-    pub scene_input: SceneOptions,
+    pub scene_input: Scene,
 }
 
 /// The opened volumes and where others may come from.
@@ -188,7 +188,7 @@ fn load(name: String, input: &str, raw: &RawOptions) -> Result<VolumeEntry, Stri
 
 /// The scene-file fields that open `input` as `voxcast render` does: files by absolute
 /// path, so the scene works from any folder.
-fn scene_input(input: &str, raw: &RawOptions) -> SceneOptions {
+fn scene_input(input: &str, raw: &RawOptions) -> Scene {
     let input = if input.starts_with(PHANTOM_PREFIX) {
         input.to_string()
     } else {
@@ -197,13 +197,13 @@ fn scene_input(input: &str, raw: &RawOptions) -> SceneOptions {
             .map(|p| p.to_string_lossy().into_owned())
             .unwrap_or_else(|_| input.to_string())
     };
-    SceneOptions {
+    Scene {
         input: Some(input),
         dims: raw.dims,
         voxel_type: raw.voxel_type,
         spacing: raw.spacing,
-        endian: (raw.endian == Endian::Big).then(|| "big".to_string()),
+        endian: (raw.endian == Endian::Big).then_some(Endian::Big),
         header_bytes: (raw.header_bytes > 0).then_some(raw.header_bytes),
-        ..SceneOptions::default()
+        ..Scene::default()
     }
 }

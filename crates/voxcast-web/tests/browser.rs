@@ -12,8 +12,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use voxcast::TransferFunction;
-use voxcast_web::scene::SceneOptions;
+use voxcast_scene::Scene;
 use voxcast_web::Limits;
 
 /// The volume the README's command opens (and its screenshot shows).
@@ -82,15 +81,11 @@ fn the_saved_files_render_as_the_page_showed(out: &Path) {
     for (scene, canvas) in [("voxcast-scene", "canvas.rgba"), ("slice-scene", "slice-canvas.rgba")]
     {
         let (scene_file, tf_file) = (format!("{scene}.json"), format!("{scene}.tf.json"));
-        let scene: SceneOptions = serde_json::from_str(&read(&scene_file)).expect("scene JSON");
+        let scene = Scene::from_json_str(&read(&scene_file)).expect("scene JSON");
         assert_eq!(scene.input.as_deref(), Some(INPUT));
-        assert_eq!(scene.tf.as_deref(), Some("voxcast-scene.tf.json"));
-        let tf = TransferFunction::from_json_str(&read(&tf_file), &volume.value_range())
-            .expect("TF parses");
-        let settings = scene.settings_for(&volume).expect("settings");
-        let view = scene.view().expect("view");
-        let camera =
-            scene.camera(volume.geometry(), &view, scene.size().expect("size")).expect("camera");
+        assert_eq!(scene.tf.as_deref(), Some(Path::new("voxcast-scene.tf.json")));
+        let frame = scene.resolve(&volume, Some(&read(&tf_file))).expect("the scene resolves");
+        let (settings, camera, tf) = (frame.settings, frame.camera, frame.transfer);
         let (w, h) = (camera.width(), camera.height());
         let (image, _) = voxcast::render(&volume, &camera, &tf, &settings).expect("renders");
         let expected = image.to_rgba8();

@@ -55,8 +55,8 @@ fn frames(c: &mut Criterion) {
     group.sample_size(10);
     group.throughput(Throughput::Elements((camera.width() * camera.height()) as u64));
     let modes = [
-        ("dvr", Mode::Dvr, None, &dvr_tf),
-        ("dvr_shaded", Mode::Dvr, Some(BlinnPhong::default()), &dvr_tf),
+        ("dvr", Mode::default(), None, &dvr_tf),
+        ("dvr_shaded", Mode::default(), Some(BlinnPhong::default()), &dvr_tf),
         ("mip", Mode::Mip, None, &mip_tf),
     ];
     let traversals = [
@@ -73,18 +73,20 @@ fn frames(c: &mut Criterion) {
                         continue;
                     }
                     // Ray packets apply to uniform DVR.
-                    let packet_axis = traversal == Traversal::Uniform && mode == Mode::Dvr;
+                    let packet_axis = traversal == Traversal::Uniform && mode == Mode::default();
                     let packets: &[bool] = if packet_axis { &[true, false] } else { &[false] };
                     for &ray_packets in packets {
                         let settings = RenderSettings {
-                            mode,
+                            mode: mode.clone(),
                             shading,
-                            traversal,
-                            empty_space_skipping: skip,
                             early_ray_termination: if ert { 0.99 } else { 1.0 },
-                            ray_packets,
                             ..RenderSettings::default()
-                        };
+                        }
+                        .with_ray_casting(|r| {
+                            r.traversal = traversal;
+                            r.empty_space_skipping = skip;
+                            r.ray_packets = ray_packets;
+                        });
                         let on_off = |b: bool| if b { "on" } else { "off" };
                         let mut id = format!(
                             "{name}/{traversal_name}/skip-{}/ert-{}",

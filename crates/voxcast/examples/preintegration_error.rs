@@ -7,7 +7,7 @@
 use voxcast::camera::{Camera, Orbit};
 use voxcast::classify::{ColorPoint, OpacityPoint, TransferFunction};
 use voxcast::phantom::Phantom;
-use voxcast::render::{render, Classification, RenderSettings};
+use voxcast::render::{render, Classification, Mode, RenderSettings};
 use voxcast::{Geometry, Image, Volume, VoxelData, VoxelType};
 
 fn rms(a: &Image, b: &Image) -> f64 {
@@ -39,7 +39,7 @@ fn report(name: &str, volume: &Volume, tf: &TransferFunction) {
         let s = RenderSettings {
             step,
             early_ray_termination: 1.0,
-            classification,
+            mode: Mode::Dvr(classification),
             ..RenderSettings::default()
         };
         render(volume, &camera, tf, &s).expect("render").0

@@ -59,6 +59,42 @@ impl std::str::FromStr for Background {
     }
 }
 
+/// `#rrggbb` where each channel is an exact 8-bit level, else `r,g,b` (shortest round-trip
+/// decimals): what [`Background`]'s and [`crate::render::IsoSurface`]'s `FromStr` read back
+/// to the same colour.
+pub(crate) fn color_text(rgb: Vec3) -> String {
+    let levels = rgb.to_array().map(|c| c * 255.0);
+    if levels.iter().all(|l| l.fract() == 0.0 && (0.0..=255.0).contains(l)) {
+        let [r, g, b] = levels.map(|l| l as u8);
+        format!("#{r:02x}{g:02x}{b:02x}")
+    } else {
+        format!("{},{},{}", rgb.x, rgb.y, rgb.z)
+    }
+}
+
+impl std::fmt::Display for Background {
+    /// `transparent`, or the colour as [`color_text`] writes it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Background::Transparent => f.write_str("transparent"),
+            Background::Color(rgb) => f.write_str(&color_text(*rgb)),
+        }
+    }
+}
+
+impl serde::Serialize for Background {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Background {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = <String as serde::Deserialize>::deserialize(d)?;
+        text.parse().map_err(<D::Error as serde::de::Error>::custom)
+    }
+}
+
 impl Background {
     /// The background as an associated RGBA sample.
     pub fn rgba(self) -> Vec4 {
@@ -302,6 +338,20 @@ impl Reducer for LocalMaximum {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn colours_round_trip_through_their_text() {
+        for text in ["#203040", "transparent", "0.5,0.25,1", "black", "grey"] {
+            let b: Background = text.parse().unwrap();
+            assert_eq!(b.to_string().parse::<Background>().unwrap(), b, "{text}");
+        }
+        assert_eq!(Background::Color(Vec3::new(1.0, 0.0, 0.0)).to_string(), "#ff0000");
+        assert_eq!(Background::Color(Vec3::splat(0.5)).to_string(), "0.5,0.5,0.5");
+        for text in ["150:#e8dcc8", "0.1:0.3,0.2,0.7:0.25", "-3"] {
+            let iso: crate::render::IsoSurface = text.parse().unwrap();
+            assert_eq!(iso.to_string().parse::<crate::render::IsoSurface>(), Ok(iso), "{text}");
+        }
+    }
 
     fn front_to_back(samples: &[(Vec3, f32)]) -> Vec4 {
         let mut c = FrontToBack::new(1.0);

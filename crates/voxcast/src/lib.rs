@@ -4,6 +4,8 @@
 //! → [`classify`] (transfer functions) → [`shade`] → [`composite`], driven per ray by
 //! [`render`] with rays from [`camera`], into an [`image`].
 
+mod choice;
+
 pub mod camera;
 pub mod classify;
 pub mod composite;

@@ -29,17 +29,11 @@ impl Default for BlinnPhong {
 }
 
 impl BlinnPhong {
-    /// Checks the coefficients are finite and non-negative.
-    pub fn validate(&self) -> Result<(), String> {
-        let all = [self.ambient, self.diffuse, self.specular, self.shininess];
-        if all.iter().all(|c| c.is_finite() && *c >= 0.0) {
-            Ok(())
-        } else {
-            Err(format!(
-                "shading coefficients must be finite and non-negative (ambient {}, diffuse {}, specular {}, shininess {})",
-                self.ambient, self.diffuse, self.specular, self.shininess
-            ))
-        }
+    /// True when every coefficient is finite and non-negative.
+    pub fn is_valid(&self) -> bool {
+        [self.ambient, self.diffuse, self.specular, self.shininess]
+            .iter()
+            .all(|c| c.is_finite() && *c >= 0.0)
     }
 
     /// The shaded colour of `rgb` for unit `normal` and unit `light` (towards the light).

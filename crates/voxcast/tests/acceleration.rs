@@ -36,8 +36,8 @@ fn both(
     tf: &TransferFunction,
     s: &RenderSettings,
 ) -> [(Image, RenderStats); 2] {
-    let on = RenderSettings { empty_space_skipping: true, ..s.clone() };
-    let off = RenderSettings { empty_space_skipping: false, ..s.clone() };
+    let on = s.clone().with_ray_casting(|r| r.empty_space_skipping = true);
+    let off = s.clone().with_ray_casting(|r| r.empty_space_skipping = false);
     [render(volume, camera, tf, &on).unwrap(), render(volume, camera, tf, &off).unwrap()]
 }
 
@@ -59,19 +59,21 @@ fn skipping_gives_the_same_image_in_every_mode() {
         ("dvr step 2", RenderSettings { step: 2.0, ..base.clone() }),
         (
             "preintegrated",
-            RenderSettings { classification: Classification::PreIntegrated, ..base.clone() },
+            RenderSettings { mode: Mode::Dvr(Classification::PreIntegrated), ..base.clone() },
         ),
         (
             "2d tf",
-            RenderSettings { classification: Classification::TwoD(Arc::new(tf2d)), ..base.clone() },
+            RenderSettings {
+                mode: Mode::Dvr(Classification::TwoD(Arc::new(tf2d))),
+                ..base.clone()
+            },
         ),
         ("mip", RenderSettings { mode: Mode::Mip, ..base.clone() }),
         ("minip", RenderSettings { mode: Mode::Minip, ..base.clone() }),
         (
             "iso",
             RenderSettings {
-                mode: Mode::Iso,
-                isosurfaces: vec!["150:#ff8040:0.5".parse::<IsoSurface>().unwrap()],
+                mode: Mode::Iso(vec!["150:#ff8040:0.5".parse::<IsoSurface>().unwrap()]),
                 ..base.clone()
             },
         ),
@@ -180,7 +182,7 @@ fn adaptive_step_saves_samples_and_stays_close() {
     for order in [Order::FrontToBack, Order::BackToFront] {
         let plain =
             RenderSettings { order, early_ray_termination: 0.999, ..RenderSettings::default() };
-        let adaptive = RenderSettings { adaptive_step: true, ..plain.clone() };
+        let adaptive = plain.clone().with_ray_casting(|r| r.adaptive_step = true);
         let (a, sa) = render(&volume, &camera, &tf, &plain).unwrap();
         let (b, sb) = render(&volume, &camera, &tf, &adaptive).unwrap();
         let (rms, max) = (rms_difference(&a, &b), max_difference(&a, &b));

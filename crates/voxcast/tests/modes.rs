@@ -34,12 +34,12 @@ fn lmip_takes_the_first_local_maximum_above_the_threshold() {
     let tf = TransferFunction::grey_ramp(0.0, 9.0);
     let camera = Camera::axis_view(volume.geometry(), AxisView::Z, None).unwrap();
     for (threshold, expect) in [(4.0, 5.0), (6.0, 9.0), (9.5, 9.0)] {
-        let s = RenderSettings { lmip_threshold: threshold, ..settings(Mode::Lmip, 1.0) };
+        let s = settings(Mode::Lmip { threshold }, 1.0);
         let (image, _) = render(&volume, &camera, &tf, &s).unwrap();
         assert!((image.pixel(0, 0).x - expect / 9.0).abs() < 1e-6, "T = {threshold}");
     }
     // LMIP stops early: fewer samples than MIP.
-    let s = RenderSettings { lmip_threshold: 4.0, ..settings(Mode::Lmip, 1.0) };
+    let s = settings(Mode::Lmip { threshold: 4.0 }, 1.0);
     let (_, lmip) = render(&volume, &camera, &tf, &s).unwrap();
     let (_, mip) = render(&volume, &camera, &tf, &settings(Mode::Mip, 1.0)).unwrap();
     assert!(lmip.samples < mip.samples);
@@ -60,7 +60,7 @@ fn lmip_equals_mip_when_the_threshold_cannot_pick_an_earlier_peak() {
     let (mip, _) = render(&blob, &camera, &tf, &settings(Mode::Mip, 1.0)).unwrap();
     let smallest_max = mip.pixels().iter().map(|p| p.x).fold(f32::MAX, f32::min);
     for threshold in [smallest_max * 0.5, 2.0] {
-        let s = RenderSettings { lmip_threshold: threshold, ..settings(Mode::Lmip, 1.0) };
+        let s = settings(Mode::Lmip { threshold }, 1.0);
         let (lmip, _) = render(&blob, &camera, &tf, &s).unwrap();
         assert_eq!(max_difference(&lmip, &mip), 0.0, "threshold {threshold}");
     }
@@ -119,22 +119,19 @@ fn iso_renders_the_disc_and_composites_translucent_surfaces() {
     let camera = Camera::axis_view(volume.geometry(), AxisView::Z, None).unwrap();
     let tf = TransferFunction::grey_ramp(0.0, 1.0);
     let white = IsoSurface { value: 10.0, rgb: Vec3::ONE, alpha: 1.0 };
-    let s = RenderSettings { isosurfaces: vec![white], ..settings(Mode::Iso, 0.5) };
+    let s = settings(Mode::Iso(vec![white]), 0.5);
     let (image, _) = render(&volume, &camera, &tf, &s).unwrap();
     // Inside the disc of radius 10 lit, outside the background.
     assert!(image.pixel(16, 16).x > 0.5);
     assert_eq!(image.pixel(16 + 12, 16).x, 0.0);
     // A translucent red shell at 14 in front of the white one tints it.
     let red = IsoSurface { value: 14.0, rgb: Vec3::new(1.0, 0.0, 0.0), alpha: 0.5 };
-    let s = RenderSettings { isosurfaces: vec![white, red], ..settings(Mode::Iso, 0.5) };
+    let s = settings(Mode::Iso(vec![white, red]), 0.5);
     let (both, _) = render(&volume, &camera, &tf, &s).unwrap();
     let p = both.pixel(16, 16);
     assert!(p.x > p.y && p.y > 0.2, "{p}");
     // Iso values outside the data range are refused.
-    let s = RenderSettings {
-        isosurfaces: vec![IsoSurface { value: 1e6, ..white }],
-        ..settings(Mode::Iso, 0.5)
-    };
+    let s = settings(Mode::Iso(vec![IsoSurface { value: 1e6, ..white }]), 0.5);
     assert!(render(&volume, &camera, &tf, &s).is_err());
 }
 
@@ -146,7 +143,7 @@ fn slice_mode_shows_the_plane_in_place() {
     let tf = TransferFunction::grey_ramp(0.0, 100.0);
     let camera = Camera::axis_view(volume.geometry(), AxisView::Z, None).unwrap();
     let plane = Plane { point: DVec3::new(0.0, 0.0, 2.0), normal: DVec3::new(0.0, 0.0, 1.0) };
-    let s = RenderSettings { slice_plane: Some(plane), ..settings(Mode::Slice, 0.5) };
+    let s = settings(Mode::Slice(plane), 0.5);
     let (image, _) = render(&volume, &camera, &tf, &s).unwrap();
     for j in 0..4 {
         for i in 0..5 {
@@ -155,7 +152,7 @@ fn slice_mode_shows_the_plane_in_place() {
     }
     // A plane the rays never meet inside the volume leaves the background.
     let outside = Plane { point: DVec3::new(0.0, 0.0, 9.0), ..plane };
-    let s = RenderSettings { slice_plane: Some(outside), ..settings(Mode::Slice, 0.5) };
+    let s = settings(Mode::Slice(outside), 0.5);
     let (image, _) = render(&volume, &camera, &tf, &s).unwrap();
     assert!(image.pixels().iter().all(|p| p.x == 0.0));
 }
@@ -194,9 +191,9 @@ fn gradient_blind_2d_tf_equals_the_1d_tf() {
     )
     .unwrap();
     let shaded =
-        RenderSettings { shading: Some(BlinnPhong::default()), ..settings(Mode::Dvr, 0.5) };
+        RenderSettings { shading: Some(BlinnPhong::default()), ..settings(Mode::default(), 0.5) };
     let (one, _) = render(&volume, &camera, &tf, &shaded).unwrap();
-    let s = RenderSettings { classification: Classification::TwoD(Arc::new(tf2d)), ..shaded };
+    let s = RenderSettings { mode: Mode::Dvr(Classification::TwoD(Arc::new(tf2d))), ..shaded };
     let (two, _) = render(&volume, &camera, &tf, &s).unwrap();
     assert_eq!(max_difference(&one, &two), 0.0);
 }
@@ -218,8 +215,8 @@ fn gradient_range_of_a_2d_widget_matters() {
     .unwrap();
     let with = |t: TransferFunction2d| {
         let s = RenderSettings {
-            classification: Classification::TwoD(Arc::new(t)),
-            ..settings(Mode::Dvr, 0.5)
+            mode: Mode::Dvr(Classification::TwoD(Arc::new(t))),
+            ..settings(Mode::default(), 0.5)
         };
         render(&volume, &camera, &tf, &s).unwrap().0
     };
@@ -237,10 +234,10 @@ fn preintegration_of_a_constant_tf_equals_post_classification() {
     )
     .unwrap();
     for step in [0.5, 2.0] {
-        let (post, _) = render(&volume, &camera, &tf, &settings(Mode::Dvr, step)).unwrap();
+        let (post, _) = render(&volume, &camera, &tf, &settings(Mode::default(), step)).unwrap();
         let s = RenderSettings {
-            classification: Classification::PreIntegrated,
-            ..settings(Mode::Dvr, step)
+            mode: Mode::Dvr(Classification::PreIntegrated),
+            ..settings(Mode::default(), step)
         };
         let (pre, _) = render(&volume, &camera, &tf, &s).unwrap();
         assert!(max_difference(&post, &pre) < 1e-5, "step {step}");
@@ -261,12 +258,12 @@ fn preintegration_beats_post_classification_at_coarse_steps() {
         ],
     )
     .unwrap();
-    let (reference, _) = render(&volume, &camera, &tf, &settings(Mode::Dvr, 0.05)).unwrap();
+    let (reference, _) = render(&volume, &camera, &tf, &settings(Mode::default(), 0.05)).unwrap();
     for step in [2.0, 1.0, 0.5] {
-        let (post, _) = render(&volume, &camera, &tf, &settings(Mode::Dvr, step)).unwrap();
+        let (post, _) = render(&volume, &camera, &tf, &settings(Mode::default(), step)).unwrap();
         let s = RenderSettings {
-            classification: Classification::PreIntegrated,
-            ..settings(Mode::Dvr, step)
+            mode: Mode::Dvr(Classification::PreIntegrated),
+            ..settings(Mode::default(), step)
         };
         let (pre, _) = render(&volume, &camera, &tf, &s).unwrap();
         let (e_post, e_pre) = (rms_difference(&post, &reference), rms_difference(&pre, &reference));
@@ -313,22 +310,22 @@ fn crop_equals_the_sub_volume() {
     let crop = CropBox { lo: lo.map(|x| x as f64), hi: hi.map(|x| x as f64) };
     let s = RenderSettings {
         clip: Clip { crop: Some(crop), planes: vec![] },
-        ..settings(Mode::Dvr, 0.5)
+        ..settings(Mode::default(), 0.5)
     };
     let (cropped, _) = render(&full, &camera, &tf, &s).unwrap();
-    let (expected, _) = render(&sub, &camera, &tf, &settings(Mode::Dvr, 0.5)).unwrap();
+    let (expected, _) = render(&sub, &camera, &tf, &settings(Mode::default(), 0.5)).unwrap();
     assert!(max_difference(&cropped, &expected) < 1e-5);
     // An axis-aligned clip plane at x = 2 keeps what a crop from x = 2 keeps.
     let plane = Plane { point: DVec3::new(2.0, 0.0, 0.0), normal: DVec3::X };
     let s = RenderSettings {
         clip: Clip { crop: None, planes: vec![plane] },
-        ..settings(Mode::Dvr, 0.5)
+        ..settings(Mode::default(), 0.5)
     };
     let (clipped, _) = render(&full, &camera, &tf, &s).unwrap();
     let half = CropBox { lo: [2.0, 0.0, 0.0], hi: [13.0, 11.0, 9.0] };
     let s = RenderSettings {
         clip: Clip { crop: Some(half), planes: vec![] },
-        ..settings(Mode::Dvr, 0.5)
+        ..settings(Mode::default(), 0.5)
     };
     let (cropped, _) = render(&full, &camera, &tf, &s).unwrap();
     assert!(max_difference(&clipped, &cropped) < 1e-5);
@@ -336,13 +333,13 @@ fn crop_equals_the_sub_volume() {
     let outside = CropBox { lo: [0.0; 3], hi: [20.0, 5.0, 5.0] };
     let s = RenderSettings {
         clip: Clip { crop: Some(outside), planes: vec![] },
-        ..settings(Mode::Dvr, 0.5)
+        ..settings(Mode::default(), 0.5)
     };
     assert!(render(&full, &camera, &tf, &s).is_err());
     let zero = Plane { point: DVec3::ZERO, normal: DVec3::ZERO };
     let s = RenderSettings {
         clip: Clip { crop: None, planes: vec![zero] },
-        ..settings(Mode::Dvr, 0.5)
+        ..settings(Mode::default(), 0.5)
     };
     assert!(render(&full, &camera, &tf, &s).is_err());
 }
@@ -356,7 +353,7 @@ fn data_types_do_not_matter_to_slices() {
     .unwrap();
     let camera = Camera::axis_view(v.geometry(), AxisView::Z, None).unwrap();
     let plane = Plane { point: DVec3::new(0.0, 0.0, 0.5), normal: DVec3::Z };
-    let s = RenderSettings { slice_plane: Some(plane), ..settings(Mode::Slice, 0.5) };
+    let s = settings(Mode::Slice(plane), 0.5);
     let (image, _) = render(&v, &camera, &TransferFunction::grey_ramp(-5.0, 5.0), &s).unwrap();
     // Halfway between -5 and 1: -2 on the ramp from -5 to 5 is 0.3.
     assert!((image.pixel(0, 0).x - 0.3).abs() < 1e-6);
@@ -368,13 +365,13 @@ fn data_types_do_not_matter_to_slices() {
 fn jitter_is_deterministic_per_pixel() {
     let (volume, camera) = ml_scene();
     let tf = tf_1d();
-    let s = RenderSettings { jitter: true, ..settings(Mode::Dvr, 1.0) };
+    let s = RenderSettings { jitter: true, ..settings(Mode::default(), 1.0) };
     let run = |threads: usize, s: &RenderSettings| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| render(&volume, &camera, &tf, s).unwrap().0)
     };
     let one = run(1, &s);
     assert_eq!(max_difference(&one, &run(3, &s)), 0.0);
-    let plain = run(2, &settings(Mode::Dvr, 1.0));
+    let plain = run(2, &settings(Mode::default(), 1.0));
     assert!(max_difference(&one, &plain) > 1e-3);
 }

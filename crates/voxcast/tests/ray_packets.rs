@@ -38,8 +38,8 @@ fn same_as_scalar(
     tf: &TransferFunction,
     settings: &RenderSettings,
 ) -> [RenderStats; 2] {
-    let on = RenderSettings { ray_packets: true, ..settings.clone() };
-    let off = RenderSettings { ray_packets: false, ..settings.clone() };
+    let on = settings.clone().with_ray_casting(|r| r.ray_packets = true);
+    let off = settings.clone().with_ray_casting(|r| r.ray_packets = false);
     let (a, sa) = render(volume, camera, tf, &on).unwrap();
     let (b, sb) = render(volume, camera, tf, &off).unwrap();
     let (a, b) = (bits(&a), bits(&b));
@@ -71,7 +71,8 @@ fn packets_match_the_scalar_path_bitwise() {
         ),
         (
             "jitter, no skipping",
-            RenderSettings { jitter: true, empty_space_skipping: false, ..plain.clone() },
+            RenderSettings { jitter: true, ..plain.clone() }
+                .with_ray_casting(|r| r.empty_space_skipping = false),
             Projection::Orthographic,
         ),
         (
@@ -211,8 +212,8 @@ fn packets_match_every_progressive_level_and_thread_count() {
         .unwrap();
         (bits(&image), levels)
     };
-    let on = progressive(&RenderSettings { ray_packets: true, ..settings.clone() });
-    let off = progressive(&RenderSettings { ray_packets: false, ..settings.clone() });
+    let on = progressive(&settings.clone().with_ray_casting(|r| r.ray_packets = true));
+    let off = progressive(&settings.clone().with_ray_casting(|r| r.ray_packets = false));
     assert!(on == off, "progressive levels differ between packets and the scalar path");
     let (full, _) = render(&volume, &cam, &tf, &settings).unwrap();
     assert!(on.0 == bits(&full), "the last progressive level differs from a full render");
@@ -230,7 +231,7 @@ fn packet_skipping_counts_add_up_and_save_samples() {
         let cam = camera(&volume, 30.0, Projection::Orthographic, size);
         let s = RenderSettings { early_ray_termination: 1.0, ..RenderSettings::default() };
         let [on, off] = same_as_scalar("skipping", &volume, &cam, &tf, &s);
-        let plain = RenderSettings { empty_space_skipping: false, ..s.clone() };
+        let plain = s.clone().with_ray_casting(|r| r.empty_space_skipping = false);
         let [all, _] = same_as_scalar("no skipping", &volume, &cam, &tf, &plain);
         // Without termination every sample position is either taken or skipped.
         assert_eq!(on.samples + on.skipped, all.samples, "{size}: packets: taken + skipped");
@@ -265,12 +266,12 @@ fn ordered_mip_and_minip_equal_the_plain_walk_with_fewer_samples() {
             for projection in [Projection::Orthographic, Projection::Perspective] {
                 let what = format!("{voxel_type:?} packets {ray_packets} {mode:?} {projection:?}");
                 let cam = camera(&volume, 30.0, projection, 64);
-                let ordered = RenderSettings { mode, ray_packets, ..RenderSettings::default() };
-                let plain = RenderSettings {
-                    empty_space_skipping: false,
-                    ray_packets: false,
-                    ..ordered.clone()
-                };
+                let ordered = RenderSettings { mode: mode.clone(), ..RenderSettings::default() }
+                    .with_ray_casting(|r| r.ray_packets = ray_packets);
+                let plain = ordered.clone().with_ray_casting(|r| {
+                    r.empty_space_skipping = false;
+                    r.ray_packets = false;
+                });
                 let (a, sa) = render(&volume, &cam, &grey, &ordered).unwrap();
                 let (b, sb) = render(&volume, &cam, &grey, &plain).unwrap();
                 assert!(bits(&a) == bits(&b), "{what}: ordered walk differs");

@@ -70,7 +70,8 @@ fn homogeneous_slab_follows_beer_lambert() {
     let kappa = -(1.0 - alpha as f64).ln();
     let mut last_error = f64::INFINITY;
     for step in [1.0, 0.5, 0.25, 0.1] {
-        let (image, stats) = render(&volume, &camera, &tf, &settings(Mode::Dvr, step)).unwrap();
+        let (image, stats) =
+            render(&volume, &camera, &tf, &settings(Mode::default(), step)).unwrap();
         let n = (length / step + 1e-9).floor() + 1.0;
         assert_eq!(stats.samples, 9 * n as u64, "samples at step {step}");
         let expected = 1.0 - (1.0 - alpha as f64).powf(n * step);
@@ -164,7 +165,7 @@ fn axis_view_dvr_is_the_closed_form_column_sum() {
     let volume = random_u8([6, 5, 12], 7);
     let tf = ramp_tf();
     let camera = Camera::axis_view(volume.geometry(), AxisView::Z, None).unwrap();
-    let mut s = settings(Mode::Dvr, 1.0);
+    let mut s = settings(Mode::default(), 1.0);
     s.background = Background::Transparent;
     for order in [Order::FrontToBack, Order::BackToFront] {
         s.order = order;
@@ -218,7 +219,7 @@ fn orbit_scene() -> (Volume, Camera, TransferFunction) {
 #[test]
 fn both_orders_give_the_same_image() {
     let (volume, camera, tf) = orbit_scene();
-    let mut s = settings(Mode::Dvr, 0.5);
+    let mut s = settings(Mode::default(), 0.5);
     s.shading = Some(BlinnPhong::default());
     let (front, _) = render(&volume, &camera, &tf, &s).unwrap();
     s.order = Order::BackToFront;
@@ -229,7 +230,7 @@ fn both_orders_give_the_same_image() {
     s.early_ray_termination = 0.99;
     let (early, stats_early) = render(&volume, &camera, &tf, &s).unwrap();
     assert!(max_difference(&early, &back) <= 0.0101);
-    let (_, stats_full) = render(&volume, &camera, &tf, &settings(Mode::Dvr, 0.5)).unwrap();
+    let (_, stats_full) = render(&volume, &camera, &tf, &settings(Mode::default(), 0.5)).unwrap();
     assert!(stats_early.samples <= stats_full.samples);
 }
 
@@ -239,7 +240,7 @@ fn images_converge_as_the_step_shrinks() {
     let (volume, camera, tf) = orbit_scene();
     let images: Vec<Image> = [2.0, 1.0, 0.5, 0.25, 0.125]
         .iter()
-        .map(|step| render(&volume, &camera, &tf, &settings(Mode::Dvr, *step)).unwrap().0)
+        .map(|step| render(&volume, &camera, &tf, &settings(Mode::default(), *step)).unwrap().0)
         .collect();
     let diffs: Vec<f64> = images.windows(2).map(|w| mean_difference(&w[0], &w[1])).collect();
     for pair in diffs.windows(2) {
@@ -251,7 +252,7 @@ fn images_converge_as_the_step_shrinks() {
 #[test]
 fn thread_count_does_not_change_a_bit() {
     let (volume, camera, tf) = orbit_scene();
-    let mut s = settings(Mode::Dvr, 0.5);
+    let mut s = settings(Mode::default(), 0.5);
     s.shading = Some(BlinnPhong::default());
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
@@ -277,8 +278,8 @@ fn no_shading_where_the_gradient_vanishes() {
         Volume::new(Geometry::new([4, 4, 4]).unwrap(), VoxelData::U8(vec![200; 64])).unwrap();
     let tf = ramp_tf();
     let camera = Camera::orbit(volume.geometry(), &Orbit::default(), 8, 8).unwrap();
-    let plain = render(&volume, &camera, &tf, &settings(Mode::Dvr, 0.5)).unwrap().0;
-    let mut s = settings(Mode::Dvr, 0.5);
+    let plain = render(&volume, &camera, &tf, &settings(Mode::default(), 0.5)).unwrap().0;
+    let mut s = settings(Mode::default(), 0.5);
     s.shading = Some(BlinnPhong::default());
     let shaded = render(&volume, &camera, &tf, &s).unwrap().0;
     assert_eq!(plain, shaded);
@@ -300,7 +301,7 @@ fn shading_follows_the_gradient() {
     )
     .unwrap();
     let camera = Camera::axis_view(volume.geometry(), AxisView::Z, None).unwrap();
-    let mut s = settings(Mode::Dvr, 0.25);
+    let mut s = settings(Mode::default(), 0.25);
     s.shading = Some(BlinnPhong { ambient: 0.1, diffuse: 0.9, specular: 0.0, shininess: 1.0 });
     let (image, _) = render(&volume, &camera, &tf, &s).unwrap();
     let centre = image.pixel(16, 16).x;
@@ -335,7 +336,7 @@ fn voxel_types_render_alike() {
     let camera =
         Camera::orbit(u8v.geometry(), &Orbit { azimuth: 20.0, ..Orbit::default() }, 16, 16)
             .unwrap();
-    let a = render(&u8v, &camera, &tf, &settings(Mode::Dvr, 0.5)).unwrap().0;
-    let b = render(&u16v, &camera, &tf, &settings(Mode::Dvr, 0.5)).unwrap().0;
+    let a = render(&u8v, &camera, &tf, &settings(Mode::default(), 0.5)).unwrap().0;
+    let b = render(&u16v, &camera, &tf, &settings(Mode::default(), 0.5)).unwrap().0;
     assert!(max_difference(&a, &b) < 1e-5);
 }

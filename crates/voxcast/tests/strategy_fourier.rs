@@ -9,7 +9,8 @@ use voxcast::classify::TransferFunction;
 use voxcast::phantom::Phantom;
 use voxcast::render::fourier::{FourierOptions, FourierVolume, LineIntegrals, Reconstruction};
 use voxcast::render::raycast::RaySpace;
-use voxcast::render::{render, Clip, CropBox, Mode, RenderError, RenderSettings, Strategy};
+use voxcast::render::{render, Clip, CropBox, Feature, Limitation, Mode, RenderError};
+use voxcast::render::{RenderSettings, Strategy, StrategyKind};
 use voxcast::sample::{Filter, Sampler, Trilinear, VoxelGrid};
 use voxcast::shade::BlinnPhong;
 use voxcast::{Geometry, Image, Volume, VoxelData, VoxelType};
@@ -201,7 +202,8 @@ fn average_agrees_with_ray_casting() {
             let (f, stats) =
                 render(&volume, &camera, &tf, &average_settings(Strategy::Fourier, 0.5)).unwrap();
             let (r, _) =
-                render(&volume, &camera, &tf, &average_settings(Strategy::RayCast, 0.25)).unwrap();
+                render(&volume, &camera, &tf, &average_settings(Strategy::default(), 0.25))
+                    .unwrap();
             let (e, m) = (rmse(&f, &r), max_difference(&f, &r));
             eprintln!("{phantom} {view}: RMSE {e:.2e} (PSNR {:.1} dB), max {m:.2e}", psnr(&f, &r));
             assert!(e < max_rmse && m < max_abs, "{phantom} {view}: RMSE {e:.2e}, max {m:.2e}");
@@ -281,7 +283,7 @@ fn timing() {
         let view = t.elapsed();
         let t = std::time::Instant::now();
         let (_, rstats) =
-            render(&volume, &camera, &tf, &average_settings(Strategy::RayCast, 0.5)).unwrap();
+            render(&volume, &camera, &tf, &average_settings(Strategy::default(), 0.5)).unwrap();
         println!(
             "  azimuth {azimuth}: project {view:?} ({} slice samples), raycast {:?} ({} samples)",
             stats.samples,
@@ -297,13 +299,17 @@ fn refusals() {
     let tf = TransferFunction::grey_ramp(0.0, 255.0);
     let camera = oblique(volume.geometry(), 16);
     let fourier = average_settings(Strategy::Fourier, 0.5);
-    let unsupported = |s: &RenderSettings, camera: &Camera| match render(&volume, camera, &tf, s) {
-        Err(RenderError::Unsupported(m)) => m,
+    let refused = |s: &RenderSettings, camera: &Camera| match render(&volume, camera, &tf, s) {
+        Err(RenderError::Unsupported(u)) => {
+            assert_eq!((u.strategy, u.with), (StrategyKind::Fourier, None), "{u}");
+            u.option
+        }
         other => panic!("expected Unsupported, got {other:?}"),
     };
-    for mode in [Mode::Dvr, Mode::Mip, Mode::Minip, Mode::Lmip] {
-        let m = unsupported(&RenderSettings { mode, ..fourier.clone() }, &camera);
-        assert!(m.contains("use --mode average"), "{m}");
+    for mode in [Mode::default(), Mode::Mip, Mode::Minip, Mode::Lmip { threshold: 0.0 }] {
+        let kind = mode.kind();
+        let option = refused(&RenderSettings { mode, ..fourier.clone() }, &camera);
+        assert_eq!(option, Feature::Mode(kind));
     }
     let perspective = Camera::orbit(
         volume.geometry(),
@@ -312,18 +318,22 @@ fn refusals() {
         16,
     )
     .unwrap();
-    assert!(unsupported(&fourier, &perspective).contains("parallel rays"));
+    assert_eq!(refused(&fourier, &perspective), Feature::Perspective);
     let shaded = RenderSettings { shading: Some(BlinnPhong::default()), ..fourier.clone() };
-    assert!(unsupported(&shaded, &camera).contains("shading"));
+    assert_eq!(refused(&shaded, &camera), Feature::Shading);
     let nearest = RenderSettings { filter: Filter::Nearest, ..fourier.clone() };
-    assert!(unsupported(&nearest, &camera).contains("trilinear"));
+    assert_eq!(refused(&nearest, &camera), Feature::NearestFilter);
+    let jittered = RenderSettings { jitter: true, ..fourier.clone() };
+    assert_eq!(refused(&jittered, &camera), Feature::Jitter);
     let crop = CropBox { lo: [0.0; 3], hi: [8.0; 3] };
     let cropped = RenderSettings { clip: Clip { crop: Some(crop), planes: vec![] }, ..fourier };
-    assert!(unsupported(&cropped, &camera).contains("crop"));
+    assert_eq!(refused(&cropped, &camera), Feature::Clipping);
     // The memory limit is checked before allocating.
     let tiny = FourierOptions { max_bytes: 1 << 16, ..FourierOptions::default() };
     match FourierVolume::with_options(&volume, &tiny) {
-        Err(RenderError::Unsupported(m)) => assert!(m.contains("MiB"), "{m}"),
-        other => panic!("expected Unsupported, got {other:?}"),
+        Err(e @ RenderError::Limited { why: Limitation::TooMuchMemory { .. }, .. }) => {
+            assert!(e.to_string().contains("MiB"), "{e}")
+        }
+        other => panic!("expected the memory limit, got {other:?}"),
     }
 }

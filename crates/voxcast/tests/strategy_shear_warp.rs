@@ -19,8 +19,8 @@ use voxcast::composite::Background;
 use voxcast::phantom::Phantom;
 use voxcast::render::shear_warp::{normal, ClassifiedVolume, Factorization, NO_NORMAL};
 use voxcast::render::{
-    render, Classification, Clip, CropBox, Mode, Order, Plane, RenderError, RenderSettings,
-    Strategy,
+    render, Classification, Clip, CropBox, Feature, Mode, ModeKind, Order, Plane, RenderError,
+    RenderSettings, Strategy, StrategyKind, Unsupported,
 };
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
@@ -96,7 +96,7 @@ fn ray_cast_like(
 ) -> Image {
     let f = Factorization::new(volume.geometry(), camera).unwrap();
     let step = f.sample_distance() / volume.geometry().min_spacing();
-    let s = RenderSettings { strategy: Strategy::RayCast, step, ..settings.clone() };
+    let s = RenderSettings { strategy: Strategy::default(), step, ..settings.clone() };
     render(volume, camera, tf, &s).unwrap().0
 }
 
@@ -565,13 +565,12 @@ fn one_classification_serves_many_views() {
     }
     let camera = Camera::orbit(volume.geometry(), &orbit(0.0, 0.0), 48, 48).unwrap();
     let err = classified.render(&camera, &shear_warp(Some(BlinnPhong::default()))).unwrap_err();
-    assert!(matches!(&err, RenderError::Unsupported(m) if m.contains("normals")), "{err}");
+    assert_eq!(err, RenderError::ClassifiedWithoutNormals, "{err}");
     let mip = RenderSettings { mode: Mode::Mip, ..unshaded.clone() };
     let err = classified.render(&camera, &mip).unwrap_err();
-    assert!(
-        matches!(&err, RenderError::Unsupported(m) if m.contains("classified for dvr")),
-        "{err}"
-    );
+    let wrong = RenderError::ClassifiedFor { classified: ModeKind::Dvr, requested: ModeKind::Mip };
+    assert_eq!(err, wrong, "{err}");
+    assert!(err.to_string().contains("classified for dvr"), "{err}");
     let cancel = AtomicBool::new(true);
     let err = classified.render_cancellable(&camera, &unshaded, Some(&cancel)).unwrap_err();
     assert_eq!(err, RenderError::Cancelled);
@@ -586,18 +585,22 @@ fn unsupported_requests_are_refused() {
     let perspective = Orbit { projection: Projection::Perspective, ..orbit(30.0, 20.0) };
     let perspective = Camera::orbit(g, &perspective, 32, 32).unwrap();
     let base = shear_warp(None);
-    let refused = |camera: &Camera, settings: RenderSettings, needle: &str| match render(
+    let refused = |camera: &Camera, settings: RenderSettings, option: Feature| match render(
         &volume, camera, &tf, &settings,
     ) {
-        Err(RenderError::Unsupported(m)) => assert!(m.contains(needle), "{m}"),
-        other => panic!("expected a refusal mentioning {needle}, got {other:?}"),
+        Err(RenderError::Unsupported(u)) => {
+            assert_eq!(u, Unsupported { strategy: StrategyKind::ShearWarp, option, with: None })
+        }
+        other => panic!("expected a refusal of {option}, got {other:?}"),
     };
-    refused(&perspective, base.clone(), "orthographic");
-    refused(&ortho, RenderSettings { mode: Mode::Minip, ..base.clone() }, "minip");
-    refused(&ortho, RenderSettings { mode: Mode::Average, ..base.clone() }, "average");
-    let pre = RenderSettings { classification: Classification::PreIntegrated, ..base.clone() };
-    refused(&ortho, pre, "pre-integration");
-    refused(&ortho, RenderSettings { jitter: true, ..base.clone() }, "jitter");
+    refused(&perspective, base.clone(), Feature::Perspective);
+    let minip = RenderSettings { mode: Mode::Minip, ..base.clone() };
+    refused(&ortho, minip, Feature::Mode(ModeKind::Minip));
+    let average = RenderSettings { mode: Mode::Average, ..base.clone() };
+    refused(&ortho, average, Feature::Mode(ModeKind::Average));
+    let pre = RenderSettings { mode: Mode::Dvr(Classification::PreIntegrated), ..base.clone() };
+    refused(&ortho, pre, Feature::PreIntegration);
+    refused(&ortho, RenderSettings { jitter: true, ..base.clone() }, Feature::Jitter);
     let widget = Widget::Rectangle {
         value: [0.0, 255.0],
         gradient: [0.0, 100.0],
@@ -605,7 +608,8 @@ fn unsupported_requests_are_refused() {
         alpha: 0.1,
     };
     let tf2d = Arc::new(TransferFunction2d::new(vec![widget]).unwrap());
-    refused(&ortho, RenderSettings { classification: Classification::TwoD(tf2d), ..base }, "2D");
+    let two_d = RenderSettings { mode: Mode::Dvr(Classification::TwoD(tf2d)), ..base };
+    refused(&ortho, two_d, Feature::TransferFunction2d);
 }
 
 /// A volume of dims 20 × 14 × 9 with values that change from voxel to voxel.
@@ -641,7 +645,7 @@ fn axis_views_are_exact() {
         let camera = Camera::axis_view(volume.geometry(), view, None).unwrap();
         let dvr = RenderSettings { early_ray_termination: 1.0, ..shear_warp(None) };
         let (sw, _) = render(&volume, &camera, &tf, &dvr).unwrap();
-        let rc = RenderSettings { strategy: Strategy::RayCast, step: 1.0, ..dvr.clone() };
+        let rc = RenderSettings { strategy: Strategy::default(), step: 1.0, ..dvr.clone() };
         let (rc, _) = render(&volume, &camera, &tf, &rc).unwrap();
         let e = max_difference(sw.pixels(), rc.pixels());
         worst = worst.max(e);
@@ -688,7 +692,7 @@ fn mip_agrees_with_ray_casting() {
     let background = Background::Transparent;
     let mip = RenderSettings { mode: Mode::Mip, background, ..shear_warp(None) };
     let (sw, _) = render(&volume, &camera, &ramp, &mip).unwrap();
-    let fine = RenderSettings { strategy: Strategy::RayCast, step: 0.25, ..mip.clone() };
+    let fine = RenderSettings { strategy: Strategy::default(), step: 0.25, ..mip.clone() };
     let (rc, _) = render(&volume, &camera, &ramp, &fine).unwrap();
     let all = rmse(&sw, &rc);
     let e = rmse_inside(&sw, &rc);

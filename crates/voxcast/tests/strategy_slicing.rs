@@ -19,7 +19,7 @@ use voxcast::phantom::Phantom;
 use voxcast::render::slicing::stack_axis;
 use voxcast::render::{
     render, Classification, Clip, CropBox, Mode, Order, Plane, RenderError, RenderSettings,
-    Strategy, Traversal,
+    Strategy,
 };
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
@@ -27,13 +27,12 @@ use voxcast::{Geometry, Image, Volume, VoxelData, VoxelType};
 
 fn settings(strategy: Strategy, step: f64) -> RenderSettings {
     // Without empty-space skipping the ray caster takes every sample, so counts compare.
-    RenderSettings {
-        strategy,
-        step,
-        early_ray_termination: 1.0,
-        empty_space_skipping: false,
-        ..RenderSettings::default()
+    let mut s =
+        RenderSettings { strategy, step, early_ray_termination: 1.0, ..RenderSettings::default() };
+    if let Strategy::RayCast(ray) = &mut s.strategy {
+        ray.empty_space_skipping = false;
     }
+    s
 }
 
 fn marschner_lobb() -> (Volume, TransferFunction) {
@@ -73,7 +72,7 @@ fn slicing_agrees_with_ray_casting_on_marschner_lobb() {
     let (volume, tf) = marschner_lobb();
     for (strategy, tolerances) in MARSCHNER_LOBB {
         for ((name, camera, shaded), tolerance) in scenes(&volume).into_iter().zip(tolerances) {
-            let mut s = settings(Strategy::RayCast, 0.5);
+            let mut s = settings(Strategy::default(), 0.5);
             s.shading = shaded.then(BlinnPhong::default);
             let reference = render(&volume, &camera, &tf, &s).unwrap().0;
             s.strategy = strategy;
@@ -98,7 +97,7 @@ fn axis_views_sample_where_the_ray_caster_does() {
             [(Strategy::Slice2d, 1.0), (Strategy::Slice3d, 1.0), (Strategy::Slice3d, 0.5)]
         {
             for shading in [None, Some(BlinnPhong::default())] {
-                let mut s = settings(Strategy::RayCast, step);
+                let mut s = settings(Strategy::default(), step);
                 s.shading = shading;
                 let (reference, ray_stats) = render(&volume, &camera, &tf, &s).unwrap();
                 s.strategy = strategy;
@@ -109,10 +108,9 @@ fn axis_views_sample_where_the_ray_caster_does() {
             }
         }
         // The projections too.
-        for mode in [Mode::Mip, Mode::Minip, Mode::Average, Mode::Lmip] {
+        for mode in [Mode::Mip, Mode::Minip, Mode::Average, Mode::Lmip { threshold: 100.0 }] {
             let grey = TransferFunction::grey_ramp(0.0, 255.0);
-            let mut s =
-                RenderSettings { mode, lmip_threshold: 100.0, ..settings(Strategy::RayCast, 1.0) };
+            let mut s = RenderSettings { mode: mode.clone(), ..settings(Strategy::default(), 1.0) };
             let reference = render(&volume, &camera, &grey, &s).unwrap().0;
             for strategy in [Strategy::Slice2d, Strategy::Slice3d] {
                 s.strategy = strategy;
@@ -324,14 +322,14 @@ fn crop_clip_and_pre_integration_follow_the_ray_caster() {
         crop: Some(CropBox { lo: [5.0, 0.0, 10.0], hi: [60.0, 50.5, 63.0] }),
         planes: vec![Plane { point: DVec3::splat(32.0), normal: DVec3::new(1.0, 1.0, 0.0) }],
     };
-    let base = settings(Strategy::RayCast, 0.5);
+    let base = settings(Strategy::default(), 0.5);
     // (case, settings, RMSE tolerance for slice2d and slice3d); measured: clipped 0.00303,
     // 0.00187; pre-integrated 0.00545, 0.00211; nearest 0.01082, 0.00582.
     let cases = [
         ("clipped", RenderSettings { clip: clip.clone(), ..base.clone() }, [0.004, 0.0025]),
         (
             "pre-integrated",
-            RenderSettings { classification: Classification::PreIntegrated, ..base.clone() },
+            RenderSettings { mode: Mode::Dvr(Classification::PreIntegrated), ..base.clone() },
             [0.007, 0.0027],
         ),
         ("nearest", RenderSettings { filter: Filter::Nearest, ..base.clone() }, [0.013, 0.0075]),
@@ -394,25 +392,23 @@ fn unsupported_requests_are_refused() {
         let base = settings(strategy, 0.5);
         let requests = [
             RenderSettings {
-                mode: Mode::Iso,
-                isosurfaces: vec![voxcast::render::IsoSurface {
+                mode: Mode::Iso(vec![voxcast::render::IsoSurface {
                     value: 100.0,
                     rgb: glam::Vec3::ONE,
                     alpha: 1.0,
-                }],
+                }]),
                 ..base.clone()
             },
             RenderSettings {
-                classification: Classification::TwoD(std::sync::Arc::new(tf2d.clone())),
+                mode: Mode::Dvr(Classification::TwoD(std::sync::Arc::new(tf2d.clone()))),
                 ..base.clone()
             },
             RenderSettings { jitter: true, ..base.clone() },
-            RenderSettings { traversal: Traversal::Dda, ..base.clone() },
         ];
         for s in requests {
             match render(&volume, &camera, &tf, &s) {
-                Err(RenderError::Unsupported(message)) => {
-                    assert!(message.starts_with(strategy.name()), "{message}")
+                Err(RenderError::Unsupported(refusal)) => {
+                    assert_eq!(refusal.strategy, strategy.kind(), "{refusal}")
                 }
                 other => panic!("{strategy}: expected a refusal, got {:?}", other.map(|r| r.1)),
             }

@@ -17,7 +17,7 @@ use voxcast::phantom::Phantom;
 use voxcast::render::slicing::stack_axis;
 use voxcast::render::{
     render, Classification, Clip, CropBox, Mode, Order, Plane, RenderError, RenderSettings,
-    Strategy, Traversal,
+    Strategy, StrategyKind,
 };
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
@@ -137,7 +137,7 @@ fn a_homogeneous_interior_gets_the_ray_casters_opacity() {
     s.background = Background::Transparent;
     let camera = Camera::axis_view(g, AxisView::Z, None).unwrap();
     let splat = render(&volume, &camera, &tf, &s).unwrap().0;
-    let ray = RenderSettings { strategy: Strategy::RayCast, step: 1.0, ..s.clone() };
+    let ray = RenderSettings { strategy: Strategy::default(), step: 1.0, ..s.clone() };
     let reference = render(&volume, &camera, &tf, &ray).unwrap().0;
     let (a, b) = (splat.pixel(20, 20).w as f64, reference.pixel(20, 20).w as f64);
     eprintln!("slab axis: splat {a}, ray cast {b}");
@@ -193,7 +193,7 @@ fn splatting_agrees_with_ray_casting_on_marschner_lobb() {
         } else {
             tf.clone()
         };
-        let mut s = settings(Strategy::RayCast);
+        let mut s = settings(Strategy::default());
         s.shading = shaded.then(BlinnPhong::default);
         let reference = render(&volume, &camera, &tf, &s).unwrap().0;
         s.strategy = Strategy::Splat;
@@ -289,17 +289,16 @@ fn unsupported_requests_are_refused() {
     let requests = [
         RenderSettings { mode: Mode::Mip, ..base.clone() },
         RenderSettings { mode: Mode::Average, ..base.clone() },
-        RenderSettings { classification: Classification::PreIntegrated, ..base.clone() },
+        RenderSettings { mode: Mode::Dvr(Classification::PreIntegrated), ..base.clone() },
         RenderSettings { clip: crop, ..base.clone() },
         RenderSettings { clip: plane, ..base.clone() },
         RenderSettings { filter: Filter::Nearest, ..base.clone() },
         RenderSettings { jitter: true, ..base.clone() },
-        RenderSettings { traversal: Traversal::Dda, ..base.clone() },
     ];
     for s in requests {
         match render(&volume, &camera, &tf, &s) {
-            Err(RenderError::Unsupported(message)) => {
-                assert!(message.starts_with("splat"), "{message}")
+            Err(RenderError::Unsupported(refusal)) => {
+                assert_eq!(refusal.strategy, StrategyKind::Splat, "{refusal}")
             }
             other => panic!("expected a refusal, got {:?}", other.map(|r| r.1)),
         }

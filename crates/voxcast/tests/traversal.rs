@@ -10,8 +10,8 @@ use voxcast::camera::{AxisView, Camera, Orbit, Projection};
 use voxcast::classify::{ColorPoint, OpacityPoint, TransferFunction};
 use voxcast::phantom::Phantom;
 use voxcast::render::{
-    render, Classification, Clip, Connectivity, CropBox, Mode, Order, Plane, RenderError,
-    RenderSettings, RenderStats, Traversal,
+    render, Classification, Clip, Connectivity, CropBox, Feature, Mode, Order, Plane, RayCasting,
+    RenderError, RenderSettings, RenderStats, Strategy, Traversal,
 };
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
@@ -55,13 +55,8 @@ fn oblique(volume: &Volume, size: usize) -> Camera {
 }
 
 fn settings(mode: Mode, step: f64, traversal: Traversal) -> RenderSettings {
-    RenderSettings {
-        mode,
-        step,
-        traversal,
-        empty_space_skipping: false,
-        ..RenderSettings::default()
-    }
+    let ray = RayCasting { traversal, empty_space_skipping: false, ..RayCasting::default() };
+    RenderSettings { mode, step, strategy: Strategy::RayCast(ray), ..RenderSettings::default() }
 }
 
 fn draw(volume: &Volume, camera: &Camera, tf: &TransferFunction, s: &RenderSettings) -> Image {
@@ -124,21 +119,26 @@ fn cases() -> Vec<Case> {
     let ml_axis = Camera::axis_view(ml.geometry(), AxisView::Y, None).unwrap();
     let sp_axis = Camera::axis_view(sp.geometry(), AxisView::NegZ, None).unwrap();
     vec![
-        case("ml oblique dvr", &ml, &ml_tf, oblique(&ml, 96), Mode::Dvr),
+        case("ml oblique dvr", &ml, &ml_tf, oblique(&ml, 96), Mode::default()),
         case("ml oblique mip", &ml, &ml_ramp, oblique(&ml, 96), Mode::Mip),
-        case("ml axis dvr", &ml, &ml_tf, ml_axis, Mode::Dvr),
-        case("sphere oblique dvr", &sp, &sp_tf, oblique(&sp, 80), Mode::Dvr),
+        case("ml axis dvr", &ml, &ml_tf, ml_axis, Mode::default()),
+        case("sphere oblique dvr", &sp, &sp_tf, oblique(&sp, 80), Mode::default()),
         case("sphere oblique mip", &sp, &sp_ramp, oblique(&sp, 80), Mode::Mip),
         case("sphere axis mip", &sp, &sp_ramp, sp_axis, Mode::Mip),
     ]
 }
 
 fn reference(case: &Case) -> Image {
-    draw(&case.volume, &case.camera, &case.tf, &settings(case.mode, 0.1, Traversal::Uniform))
+    draw(
+        &case.volume,
+        &case.camera,
+        &case.tf,
+        &settings(case.mode.clone(), 0.1, Traversal::Uniform),
+    )
 }
 
 fn error(case: &Case, fine: &Image, traversal: Traversal, step: f64) -> ((f64, f64), u64) {
-    let s = settings(case.mode, step, traversal);
+    let s = settings(case.mode.clone(), step, traversal);
     let (image, n) = render(&case.volume, &case.camera, &case.tf, &s).unwrap();
     (difference(&image, fine), n.samples)
 }
@@ -266,14 +266,14 @@ fn axis_view_templates_equal_nearest_ray_casting_at_step_1() {
     };
     for view in views {
         for (volume, tf, mode) in
-            [(&ml, &ramp, Mode::Mip), (&ml, &ml_tf, Mode::Dvr), (&skewed, &ramp, Mode::Mip)]
+            [(&ml, &ramp, Mode::Mip), (&ml, &ml_tf, Mode::default()), (&skewed, &ramp, Mode::Mip)]
         {
             let camera = Camera::axis_view(volume.geometry(), view, None).unwrap();
-            let want = draw(volume, &camera, tf, &nearest(mode, Traversal::Uniform));
+            let want = draw(volume, &camera, tf, &nearest(mode.clone(), Traversal::Uniform));
             for traversal in TEMPLATES {
                 // Either filter: at the voxel centres both give the voxel value.
                 for filter in [Filter::Nearest, Filter::Trilinear] {
-                    let s = RenderSettings { filter, ..nearest(mode, traversal) };
+                    let s = RenderSettings { filter, ..nearest(mode.clone(), traversal) };
                     let got = draw(volume, &camera, tf, &s);
                     let (_, max) = difference(&got, &want);
                     assert!(max <= 1e-6, "{view:?} {mode:?} {traversal} {filter:?}: {max}");
@@ -294,7 +294,7 @@ fn template_26_samples_every_voxel_once() {
         let camera = Camera::orbit(volume.geometry(), &orbit, 40, 40).unwrap();
         let s = |traversal| RenderSettings {
             early_ray_termination: 1.0,
-            ..settings(Mode::Dvr, 0.5, traversal)
+            ..settings(Mode::default(), 0.5, traversal)
         };
         assert_eq!(stats(&volume, &camera, &tf, &s(TEMPLATES[0])).samples, voxels);
         for traversal in &TEMPLATES[1..] {
@@ -313,7 +313,7 @@ fn thread_count_does_not_change_a_bit() {
             let s = RenderSettings {
                 jitter,
                 shading: Some(BlinnPhong::default()),
-                ..settings(Mode::Dvr, 0.5, traversal)
+                ..settings(Mode::default(), 0.5, traversal)
             };
             let run = |threads: usize| {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
@@ -333,14 +333,14 @@ fn thread_count_does_not_change_a_bit() {
 fn jitter_moves_dda_samples_within_their_cells() {
     let (volume, tf) = marschner_lobb();
     let camera = oblique(&volume, 96);
-    let fine = draw(&volume, &camera, &tf, &settings(Mode::Dvr, 0.1, Traversal::Uniform));
-    let plain = settings(Mode::Dvr, 0.5, Traversal::Dda);
+    let fine = draw(&volume, &camera, &tf, &settings(Mode::default(), 0.1, Traversal::Uniform));
+    let plain = settings(Mode::default(), 0.5, Traversal::Dda);
     let jittered = RenderSettings { jitter: true, ..plain.clone() };
     let (a, b) = (draw(&volume, &camera, &tf, &plain), draw(&volume, &camera, &tf, &jittered));
     assert!(!bitwise_equal(&a, &b));
     let (rmse, _) = difference(&b, &fine);
     assert!(rmse < 0.0033, "{rmse}");
-    let template = settings(Mode::Dvr, 0.5, TEMPLATES[0]);
+    let template = settings(Mode::default(), 0.5, TEMPLATES[0]);
     let jittered = RenderSettings { jitter: true, ..template.clone() };
     let same = bitwise_equal(
         &draw(&volume, &camera, &tf, &template),
@@ -359,7 +359,7 @@ fn back_to_front_equals_front_to_back() {
         let front = RenderSettings {
             early_ray_termination: 1.0,
             shading: Some(BlinnPhong::default()),
-            ..settings(Mode::Dvr, 0.5, traversal)
+            ..settings(Mode::default(), 0.5, traversal)
         };
         let back = RenderSettings { order: Order::BackToFront, ..front.clone() };
         let (_, max) =
@@ -384,10 +384,10 @@ fn clipping_keeps_the_same_part_of_the_volume() {
     };
     let s = |step, traversal| RenderSettings {
         clip: clip.clone(),
-        ..settings(Mode::Dvr, step, traversal)
+        ..settings(Mode::default(), step, traversal)
     };
     let fine = draw(&volume, &camera, &tf, &s(0.1, Traversal::Uniform));
-    let whole = draw(&volume, &camera, &tf, &settings(Mode::Dvr, 0.1, Traversal::Uniform));
+    let whole = draw(&volume, &camera, &tf, &settings(Mode::default(), 0.1, Traversal::Uniform));
     assert!(difference(&whole, &fine).1 > 0.1, "the clip must matter");
     for (traversal, tolerance) in [
         (Traversal::Dda, tol(0.001, 0.017)),
@@ -412,15 +412,16 @@ fn perspective_templates_are_refused_and_dda_works() {
     };
     let camera = Camera::orbit(volume.geometry(), &orbit, 80, 80).unwrap();
     for traversal in TEMPLATES {
-        match render(&volume, &camera, &tf, &settings(Mode::Dvr, 0.5, traversal)) {
-            Err(RenderError::Unsupported(message)) => {
-                assert!(message.contains("orthographic"), "{message}")
+        match render(&volume, &camera, &tf, &settings(Mode::default(), 0.5, traversal)) {
+            Err(RenderError::Unsupported(refusal)) => {
+                assert_eq!(refusal.option, Feature::Perspective, "{refusal}");
+                assert_eq!(refusal.with, Some(Feature::Traversal(traversal)), "{refusal}");
             }
             other => panic!("{traversal}: expected a refusal, got {:?}", other.map(|r| r.1)),
         }
     }
-    let fine = draw(&volume, &camera, &tf, &settings(Mode::Dvr, 0.1, Traversal::Uniform));
-    let dda = draw(&volume, &camera, &tf, &settings(Mode::Dvr, 0.5, Traversal::Dda));
+    let fine = draw(&volume, &camera, &tf, &settings(Mode::default(), 0.1, Traversal::Uniform));
+    let dda = draw(&volume, &camera, &tf, &settings(Mode::default(), 0.5, Traversal::Dda));
     let (rmse, max) = difference(&dda, &fine);
     assert!(rmse < 0.0017 && max < 0.021, "{rmse} {max}");
 }
@@ -432,12 +433,13 @@ fn pre_integration_is_refused_with_unequal_steps() {
     let camera = oblique(&volume, 16);
     for traversal in [Traversal::Dda, TEMPLATES[0]] {
         let s = RenderSettings {
-            classification: Classification::PreIntegrated,
-            ..settings(Mode::Dvr, 0.5, traversal)
+            mode: Mode::Dvr(Classification::PreIntegrated),
+            ..settings(Mode::default(), 0.5, traversal)
         };
         match render(&volume, &camera, &tf, &s) {
-            Err(RenderError::Unsupported(message)) => {
-                assert!(message.contains("pre-integrated"), "{message}")
+            Err(RenderError::Unsupported(refusal)) => {
+                assert_eq!(refusal.option, Feature::PreIntegration, "{refusal}");
+                assert_eq!(refusal.with, Some(Feature::Traversal(traversal)), "{refusal}");
             }
             other => panic!("{traversal}: expected a refusal, got {:?}", other.map(|r| r.1)),
         }

@@ -11,15 +11,16 @@ use voxcast::render::shear_warp::{ClassifiedVolume, Factorization};
 use voxcast::render::{RenderError, RenderSettings, RenderStats, Strategy};
 use voxcast::{Image, TransferFunction, Volume};
 
+use voxcast_scene::Scene;
+
 use super::with_threads;
-use crate::commands::render::load_scene;
-use crate::scene::SceneArgs;
+use crate::scene::{cli, load, open_volume};
 
 /// Arguments of `voxcast bench`.
 #[derive(Debug, Args)]
 pub struct BenchCommand {
     #[command(flatten)]
-    scene: SceneArgs,
+    scene: Scene,
     /// Timed frames (after one warm-up frame)
     #[arg(long, default_value_t = 10)]
     frames: usize,
@@ -40,11 +41,10 @@ impl BenchCommand {
         if self.frames == 0 || self.frames > 100_000 {
             bail!("--frames must be between 1 and 100000");
         }
-        let scene = load_scene(&self.scene, self.scene_file.as_deref())?;
-        let volume = scene.open_volume()?;
-        let settings = scene.settings_for(&volume)?;
-        let tf = scene.transfer_function(&volume)?;
-        let camera = scene.camera(&volume)?;
+        let scene = load(&self.scene, self.scene_file.as_deref())?;
+        let volume = open_volume(&scene)?;
+        let frame = scene.resolve(&volume, None).map_err(cli)?;
+        let (settings, camera, tf) = (frame.settings, frame.camera, frame.transfer);
         let threads = self.threads;
         let frames = self.frames;
         let (times, setup_ms, stats, pool_threads) = with_threads(threads, || {
@@ -86,8 +86,8 @@ impl BenchCommand {
                 "skipped_share": skipped,
                 "setup_ms": setup_ms,
                 "strategy": settings.strategy.name(),
-                "traversal": settings.traversal.to_string(),
-                "empty_space_skipping": settings.empty_space_skipping,
+                "traversal": settings.strategy.ray_casting().map(|r| r.traversal.to_string()),
+                "empty_space_skipping": settings.strategy.ray_casting().map(|r| r.empty_space_skipping),
                 "frames": frames,
                 "threads": pool_threads,
                 "width": camera.width(),

@@ -8,17 +8,24 @@ use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use voxcast::render::{Mode, Strategy};
+use voxcast::render::{IsoSurface, ModeKind, StrategyKind};
 use voxcast::Image;
 use voxcast_io::png::{write_png, BitDepth};
+use voxcast_scene::{Scene, Size};
 
 use super::with_threads;
-use crate::commands::render::load_scene;
 use crate::label::{draw_label, LABEL_HEIGHT};
-use crate::scene::{mode_name, SceneArgs, Size};
+use crate::scene::{cli, load, open_volume};
 
 /// The panels, in order.
-const PANELS: [Mode; 6] = [Mode::Slice, Mode::Iso, Mode::Mip, Mode::Lmip, Mode::Average, Mode::Dvr];
+const PANELS: [ModeKind; 6] = [
+    ModeKind::Slice,
+    ModeKind::Iso,
+    ModeKind::Mip,
+    ModeKind::Lmip,
+    ModeKind::Average,
+    ModeKind::Dvr,
+];
 /// Panels per row.
 const COLUMNS: usize = 3;
 
@@ -26,7 +33,7 @@ const COLUMNS: usize = 3;
 #[derive(Debug, Args)]
 pub struct CompareCommand {
     #[command(flatten)]
-    scene: SceneArgs,
+    scene: Scene,
     /// Output PNG
     #[arg(short, long, default_value = "compare.png")]
     output: PathBuf,
@@ -49,9 +56,9 @@ impl CompareCommand {
         if self.strategies {
             return self.run_strategies();
         }
-        let mut base = load_scene(&self.scene, self.scene_file.as_deref())?;
+        let mut base = load(&self.scene, self.scene_file.as_deref())?;
         base.mode = None;
-        let volume = base.open_volume()?;
+        let volume = open_volume(&base)?;
         let range = volume.value_range();
         let middle = (range.min + 0.5 * range.width()) as f32;
         if base.size.is_none() && base.view.is_none() {
@@ -60,16 +67,16 @@ impl CompareCommand {
         let mut panels = Vec::with_capacity(PANELS.len());
         for mode in PANELS {
             let scene = panel_scene(&base, mode, middle);
-            let settings = scene
-                .settings_for(&volume)
-                .with_context(|| format!("{} panel", mode_name(mode)))?;
-            let tf = scene.transfer_function(&volume)?;
-            let camera = scene.camera(&volume)?;
+            let frame = scene
+                .resolve(&volume, None)
+                .map_err(cli)
+                .with_context(|| format!("{mode} panel"))?;
+            let (settings, camera, tf) = (&frame.settings, &frame.camera, &frame.transfer);
             let start = Instant::now();
             let (image, _) =
-                with_threads(self.threads, || voxcast::render(&volume, &camera, &tf, &settings))??;
+                with_threads(self.threads, || voxcast::render(&volume, camera, tf, settings))??;
             let ms = start.elapsed().as_secs_f64() * 1e3;
-            panels.push((image, format!("{}  {ms:.1} ms", mode_name(mode))));
+            panels.push((image, format!("{mode}  {ms:.1} ms")));
         }
         let sheet = assemble(&panels);
         write_png(&sheet, &self.output, BitDepth::Eight, false)?;
@@ -80,31 +87,31 @@ impl CompareCommand {
 impl CompareCommand {
     /// `--strategies`: the scene by every strategy, against ray casting.
     fn run_strategies(&self) -> Result<()> {
-        let mut base = load_scene(&self.scene, self.scene_file.as_deref())?;
+        let mut base = load(&self.scene, self.scene_file.as_deref())?;
         if base.strategy.is_some() {
             anyhow::bail!("--strategies renders every strategy; leave out --strategy");
         }
-        let volume = base.open_volume()?;
+        let volume = open_volume(&base)?;
         if base.size.is_none() && base.view.is_none() {
             base.size = Some(Size(256, 256));
         }
-        let render = |scene: &SceneArgs| -> Result<(Image, f64)> {
-            let settings = scene.settings_for(&volume)?;
-            let tf = scene.transfer_function(&volume)?;
-            let camera = scene.camera(&volume)?;
+        let render = |scene: &Scene| -> Result<(Image, f64)> {
+            let frame = scene.resolve(&volume, None).map_err(cli)?;
+            let (settings, camera, tf) = (&frame.settings, &frame.camera, &frame.transfer);
             let start = Instant::now();
             let (image, _) =
-                with_threads(self.threads, || voxcast::render(&volume, &camera, &tf, &settings))??;
+                with_threads(self.threads, || voxcast::render(&volume, camera, tf, settings))??;
             Ok((image, start.elapsed().as_secs_f64() * 1e3))
         };
-        let mode = base.mode.unwrap_or_default();
-        let mut references: Vec<(Mode, Image)> = Vec::new();
-        let mut panels = Vec::with_capacity(Strategy::ALL.len());
-        for strategy in Strategy::ALL {
+        let mode = base.mode_kind();
+        let mut references: Vec<(ModeKind, Image)> = Vec::new();
+        let mut panels = Vec::with_capacity(StrategyKind::ALL.len());
+        for &strategy in StrategyKind::ALL {
             let mut scene = base.clone();
             scene.strategy = Some(strategy);
             // Fourier rendering makes X-ray projections only.
-            let panel_mode = if strategy == Strategy::Fourier { Mode::Average } else { mode };
+            let panel_mode =
+                if strategy == StrategyKind::Fourier { ModeKind::Average } else { mode };
             if panel_mode != mode {
                 scene = panel_scene(&scene, panel_mode, 0.0);
                 scene.strategy = Some(strategy);
@@ -114,7 +121,7 @@ impl CompareCommand {
                 Some((_, image)) => image.clone(),
                 None => {
                     let mut r = scene.clone();
-                    r.strategy = Some(Strategy::RayCast);
+                    r.strategy = Some(StrategyKind::RayCast);
                     let (image, _) = render(&r).context("ray-cast reference")?;
                     references.push((panel_mode, image.clone()));
                     image
@@ -124,7 +131,7 @@ impl CompareCommand {
             let (image, label) = match render(&scene) {
                 Ok((image, ms)) => {
                     let (rms, psnr) = difference(&image, &reference);
-                    let label = if strategy == Strategy::RayCast {
+                    let label = if strategy == StrategyKind::RayCast {
                         format!("{name}  {ms:.0} ms")
                     } else if psnr.is_finite() {
                         format!("{name}  {ms:.0} ms\nrms {rms:.1} levels  {psnr:.1} dB")
@@ -142,7 +149,7 @@ impl CompareCommand {
             };
             let label = if panel_mode != mode {
                 let (first, rest) = label.split_once('\n').unwrap_or((&label, ""));
-                format!("{first} ({})\n{rest}", mode_name(panel_mode))
+                format!("{first} ({panel_mode})\n{rest}")
             } else {
                 label
             };
@@ -169,34 +176,34 @@ pub fn difference(a: &Image, b: &Image) -> (f64, f64) {
 }
 
 /// The scene of one panel: the shared view with the mode's own options.
-fn panel_scene(base: &SceneArgs, mode: Mode, middle: f32) -> SceneArgs {
+fn panel_scene(base: &Scene, mode: ModeKind, middle: f32) -> Scene {
     let mut s = base.clone();
     s.mode = Some(mode);
-    let keep_tf = matches!(mode, Mode::Dvr);
+    let keep_tf = mode == ModeKind::Dvr;
     if !keep_tf {
         s.tf = None;
         s.preset = None;
         s.tf2d = None;
         s.preintegrated = None;
     }
-    if mode != Mode::Iso {
+    if mode != ModeKind::Iso {
         s.iso.clear();
     } else if s.iso.is_empty() {
-        s.iso.push(format!("{middle}"));
+        s.iso.push(IsoSurface { value: middle, ..IsoSurface::default() });
     }
-    if mode != Mode::Lmip {
+    if mode != ModeKind::Lmip {
         s.lmip_threshold = None;
     } else if s.lmip_threshold.is_none() {
         s.lmip_threshold = Some(middle);
     }
-    if mode != Mode::Slice {
+    if mode != ModeKind::Slice {
         s.slice_origin = None;
         s.slice_normal = None;
     } else if s.slice_normal.is_none() {
         // Facing the camera: the plane through the centre perpendicular to the view.
         s.slice_normal = Some(view_direction(base));
     }
-    let shaded = matches!(mode, Mode::Dvr | Mode::Iso);
+    let shaded = mode.is_shaded();
     s.shading = Some(shaded && base.shading.unwrap_or(true));
     if !shaded {
         s.ambient = None;
@@ -208,7 +215,7 @@ fn panel_scene(base: &SceneArgs, mode: Mode, middle: f32) -> SceneArgs {
 }
 
 /// The direction the orbit camera looks along (world), as VTK's camera turns it.
-fn view_direction(s: &SceneArgs) -> [f64; 3] {
+fn view_direction(s: &Scene) -> [f64; 3] {
     if let Some(view) = s.view {
         let (axis, reverse) = view.axis();
         let mut d = [0.0; 3];

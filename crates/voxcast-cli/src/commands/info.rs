@@ -4,7 +4,9 @@ use anyhow::Result;
 use clap::Args;
 use serde_json::json;
 
-use crate::scene::SceneArgs;
+use voxcast_scene::Scene;
+
+use crate::scene::cli;
 
 /// Histogram bins printed.
 const BINS: usize = 16;
@@ -13,7 +15,7 @@ const BINS: usize = 16;
 #[derive(Debug, Args)]
 pub struct InfoCommand {
     #[command(flatten)]
-    scene: SceneArgs,
+    scene: Scene,
     /// Print JSON (keys dims, spacing, origin, direction, orientation, type, min, max, mean, histogram)
     #[arg(long)]
     json: bool,
@@ -26,11 +28,9 @@ impl InfoCommand {
             return Ok(());
         }
         // Opened (not just the volume): the format and its patient space give the orientation.
-        let input = self.scene.input()?;
-        let opened =
-            voxcast_io::open(input, &self.scene.raw_options()?, &voxcast_io::Limits::default())?;
+        let opened = self.scene.open_volume().map_err(cli)?;
         for warning in &opened.warnings {
-            eprintln!("warning: {input}: {warning}");
+            eprintln!("warning: {}: {warning}", self.scene.input.as_deref().unwrap_or_default());
         }
         let orientation = opened.orientation();
         let volume = opened.volume;

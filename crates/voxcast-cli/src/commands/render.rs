@@ -7,15 +7,16 @@ use std::path::PathBuf;
 use voxcast::composite::Background;
 use voxcast_io::atomic::write_bytes_atomically;
 use voxcast_io::png::{write_png, BitDepth};
+use voxcast_scene::Scene;
 
 use super::with_threads;
-use crate::scene::SceneArgs;
+use crate::scene::{cli, load, open_volume};
 
 /// Arguments of `voxcast render`.
 #[derive(Debug, Args)]
 pub struct RenderCommand {
     #[command(flatten)]
-    scene: SceneArgs,
+    scene: Scene,
     /// Output PNG
     #[arg(short, long, default_value = "voxcast.png")]
     output: PathBuf,
@@ -36,30 +37,21 @@ pub struct RenderCommand {
 impl RenderCommand {
     /// Renders and writes the image.
     pub fn run(self) -> Result<()> {
-        let scene = load_scene(&self.scene, self.scene_file.as_deref())?;
-        let volume = scene.open_volume()?;
-        let settings = scene.settings_for(&volume)?;
-        let tf = scene.transfer_function(&volume)?;
-        let camera = scene.camera(&volume)?;
+        let scene = load(&self.scene, self.scene_file.as_deref())?;
+        let volume = open_volume(&scene)?;
+        let frame = scene.resolve(&volume, None).map_err(cli)?;
+        let (settings, camera, tf) = (&frame.settings, &frame.camera, &frame.transfer);
         let (image, _stats) =
-            with_threads(self.threads, || voxcast::render(&volume, &camera, &tf, &settings))??;
+            with_threads(self.threads, || voxcast::render(&volume, camera, tf, settings))??;
         let depth = if self.depth == 16 { BitDepth::Sixteen } else { BitDepth::Eight };
         let alpha = settings.background == Background::Transparent;
         write_png(&image, &self.output, depth, alpha)?;
         if let Some(path) = &self.save_scene {
-            let text = serde_json::to_string_pretty(&scene.resolved(&camera)?)?;
+            let text = scene.explicit(&volume, camera).map_err(cli)?.to_json_string();
             write_bytes_atomically(path, text.as_bytes())
                 .with_context(|| format!("cannot write scene file {}", path.display()))?;
         }
         Ok(())
-    }
-}
-
-/// The flags over the scene file, if any.
-pub fn load_scene(flags: &SceneArgs, file: Option<&std::path::Path>) -> Result<SceneArgs> {
-    match file {
-        Some(path) => flags.over(&SceneArgs::from_file(path)?),
-        None => Ok(flags.clone()),
     }
 }
 

@@ -13,7 +13,10 @@ use voxcast::volume::VoxelType;
 use voxcast::Volume;
 use voxcast_io::png::{write_png, BitDepth};
 
-use crate::scene::{parse_background, SceneArgs, Size};
+use voxcast_io::Endian;
+use voxcast_scene::{parse, Scene, Size};
+
+use crate::scene::{cli, open_volume};
 
 /// The volume to read: the input options `render` takes, without its rendering options.
 #[derive(Debug, Clone, Args)]
@@ -21,17 +24,17 @@ pub struct VolumeInput {
     /// Volume file, or phantom:NAME[:N[:TYPE]]
     pub input: String,
     /// Raw input: voxels along x, y, z
-    #[arg(long, value_parser = parse_usize3, help_heading = "Raw input")]
+    #[arg(long, value_parser = parse::usize3, help_heading = "Raw input")]
     pub dims: Option<[usize; 3]>,
     /// Raw input: voxel type (u8, u16, i16, f32)
     #[arg(long = "type", help_heading = "Raw input")]
     pub voxel_type: Option<VoxelType>,
     /// Voxel spacing along x, y, z (world units)
-    #[arg(long, value_parser = parse_f64x3, help_heading = "Raw input")]
+    #[arg(long, value_parser = parse::f64x3, help_heading = "Raw input")]
     pub spacing: Option<[f64; 3]>,
     /// Raw input: byte order (little, big)
-    #[arg(long, value_parser = ["little", "big"], help_heading = "Raw input")]
-    pub endian: Option<String>,
+    #[arg(long, help_heading = "Raw input")]
+    pub endian: Option<Endian>,
     /// Raw input: bytes to skip before the voxels
     #[arg(long, help_heading = "Raw input")]
     pub header_bytes: Option<u64>,
@@ -45,13 +48,13 @@ pub struct VolumeInput {
 
 impl VolumeInput {
     /// These options as a scene (every other field unset).
-    pub fn scene(&self) -> SceneArgs {
-        SceneArgs {
+    pub fn scene(&self) -> Scene {
+        Scene {
             input: Some(self.input.clone()),
             dims: self.dims,
             voxel_type: self.voxel_type,
             spacing: self.spacing,
-            endian: self.endian.clone(),
+            endian: self.endian,
             header_bytes: self.header_bytes,
             frame: self.frame,
             series: self.series.clone(),
@@ -61,26 +64,8 @@ impl VolumeInput {
 
     /// Opens the volume, as `render` does.
     pub fn open(&self) -> Result<Volume> {
-        self.scene().open_volume()
+        open_volume(&self.scene())
     }
-}
-
-/// Three comma-separated whole numbers.
-pub fn parse_usize3(s: &str) -> Result<[usize; 3], String> {
-    let v: Vec<usize> = s
-        .split(',')
-        .map(|x| x.trim().parse().map_err(|_| format!("'{s}' must be three whole numbers X,Y,Z")))
-        .collect::<Result<_, _>>()?;
-    v.try_into().map_err(|_| format!("'{s}' must be three whole numbers X,Y,Z"))
-}
-
-/// Three comma-separated numbers.
-pub fn parse_f64x3(s: &str) -> Result<[f64; 3], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse().map_err(|_| format!("'{s}' must be three numbers a,b,c")))
-        .collect::<Result<_, _>>()?;
-    v.try_into().map_err(|_| format!("'{s}' must be three numbers a,b,c"))
 }
 
 /// Arguments of `voxcast slice`.
@@ -95,10 +80,10 @@ pub struct SliceCommand {
     #[arg(long, requires = "axis", help_heading = "Plane")]
     index: Option<usize>,
     /// Oblique plane: a point on it, world coordinates
-    #[arg(long, value_parser = parse_f64x3, allow_hyphen_values = true, requires = "normal", help_heading = "Plane")]
+    #[arg(long, value_parser = parse::f64x3, allow_hyphen_values = true, requires = "normal", help_heading = "Plane")]
     origin: Option<[f64; 3]>,
     /// Oblique plane: its normal, world coordinates
-    #[arg(long, value_parser = parse_f64x3, allow_hyphen_values = true, requires = "origin", help_heading = "Plane")]
+    #[arg(long, value_parser = parse::f64x3, allow_hyphen_values = true, requires = "origin", help_heading = "Plane")]
     normal: Option<[f64; 3]>,
     /// Window width W (grey ramp from L − W/2 to L + W/2) [default: the data range]
     #[arg(long, allow_hyphen_values = true, help_heading = "Colour")]
@@ -114,9 +99,9 @@ pub struct SliceCommand {
     preset: Option<String>,
     /// Background behind and around the slice: transparent, black, white, #rrggbb, r,g,b
     #[arg(long, default_value = "transparent", help_heading = "Colour")]
-    background: String,
+    background: Background,
     /// Image size WxH [default: one pixel per voxel (axis), or the plane's extent at --spacing-px]
-    #[arg(long, value_parser = parse_size, help_heading = "Image")]
+    #[arg(long, help_heading = "Image")]
     size: Option<Size>,
     /// Oblique plane: world distance between pixel centres [default: the smallest voxel spacing]
     #[arg(long, help_heading = "Image")]
@@ -124,10 +109,6 @@ pub struct SliceCommand {
     /// Output PNG
     #[arg(short, long, default_value = "slice.png")]
     output: PathBuf,
-}
-
-fn parse_size(s: &str) -> Result<Size, String> {
-    Size::try_from(s.to_string())
 }
 
 impl SliceCommand {
@@ -140,18 +121,16 @@ impl SliceCommand {
             }
             _ => bail!("give a plane: --axis x|y|z --index K, or --origin x,y,z --normal a,b,c"),
         };
-        let background = parse_background(&self.background)?;
+        let background = self.background;
         let volume = self.input.open()?;
         let options =
             SliceOptions { size: self.size.map(|s| (s.0, s.1)), spacing_px: self.spacing_px };
         let slice = extract_slice(&volume, &plane, &options)?;
         let image = if self.tf.is_some() || self.preset.is_some() {
-            let scene = SceneArgs {
-                tf: self.tf.clone(),
-                preset: self.preset.clone(),
-                ..self.input.scene()
-            };
-            slice.classify(&scene.transfer_function(&volume)?, background)
+            let scene =
+                Scene { tf: self.tf.clone(), preset: self.preset.clone(), ..Scene::default() };
+            let tf = scene.transfer_function(&volume.value_range(), None).map_err(cli)?;
+            slice.classify(&tf, background)
         } else {
             let r = volume.value_range();
             let window = self.window.unwrap_or(if r.width() > 0.0 { r.width() } else { 1.0 });

@@ -94,6 +94,11 @@ impl Clip {
         }
     }
 
+    /// True when nothing is cut away: no crop box and no planes.
+    pub fn is_empty(&self) -> bool {
+        self.crop.is_none() && self.planes.is_empty()
+    }
+
     /// Checks the box against the volume and the planes' normals.
     pub fn validate(&self, geometry: &Geometry) -> Result<(), ClipError> {
         if self.planes.len() > MAX_CLIP_PLANES {

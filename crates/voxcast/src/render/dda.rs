@@ -27,7 +27,7 @@ use glam::DVec3;
 
 use super::integrate::{Integrator, RayContext};
 use super::raycast::{Frame, Traced};
-use super::{Classification, RenderError, RenderSettings, Traversal};
+
 use crate::camera::Ray;
 use crate::sample::Sampler;
 
@@ -169,22 +169,6 @@ impl Iterator for CellWalk {
 /// single voxel, which then has zero thickness).
 pub(crate) fn trilinear_cells(dims: [usize; 3]) -> [usize; 3] {
     dims.map(|n| n.saturating_sub(1).max(1))
-}
-
-/// Refuses the combinations the non-uniform traversals cannot honour: pre-integrated
-/// classification bakes slabs of one length, and DDA and template samples stand for segments
-/// of varying length.
-pub(super) fn check_traversal(settings: &RenderSettings) -> Result<(), RenderError> {
-    if settings.traversal != Traversal::Uniform
-        && settings.classification == Classification::PreIntegrated
-    {
-        return Err(RenderError::Unsupported(format!(
-            "pre-integrated classification needs equal steps; it is not supported with \
-             --traversal {} (use --traversal uniform or post-classification)",
-            settings.traversal
-        )));
-    }
-    Ok(())
 }
 
 impl Frame<'_> {

@@ -13,6 +13,7 @@ use crate::volume::Volume;
 use crate::with_voxels;
 
 use super::raycast::RaySpace;
+use super::RenderError;
 
 /// Bisection steps: the crossing is bracketed to Δs / 2²⁴ before a final linear estimate.
 const BISECTION_STEPS: u32 = 24;
@@ -28,6 +29,14 @@ pub struct IsoSurface {
     pub alpha: f32,
 }
 
+impl Default for IsoSurface {
+    /// Value 0, light grey (0.9), opaque: the colour and opacity `FromStr` gives when they
+    /// are left out.
+    fn default() -> Self {
+        IsoSurface { value: 0.0, rgb: Vec3::splat(0.9), alpha: 1.0 }
+    }
+}
+
 impl std::str::FromStr for IsoSurface {
     type Err = String;
     /// `VALUE[:#rrggbb[:OPACITY]]` (colour as a [`crate::composite::Background`] colour;
@@ -37,7 +46,7 @@ impl std::str::FromStr for IsoSurface {
         let mut parts = s.split(':');
         let value: f32 = parts.next().and_then(|v| v.trim().parse().ok()).ok_or_else(form)?;
         let rgb = match parts.next() {
-            None => Vec3::splat(0.9),
+            None => IsoSurface::default().rgb,
             Some(c) => match c.parse::<crate::composite::Background>()? {
                 crate::composite::Background::Color(rgb) => rgb,
                 crate::composite::Background::Transparent => {
@@ -46,7 +55,7 @@ impl std::str::FromStr for IsoSurface {
             },
         };
         let alpha = match parts.next() {
-            None => 1.0,
+            None => IsoSurface::default().alpha,
             Some(a) => a.trim().parse().map_err(|_| format!("iso '{s}': bad opacity '{a}'"))?,
         };
         if parts.next().is_some() {
@@ -56,18 +65,36 @@ impl std::str::FromStr for IsoSurface {
     }
 }
 
+impl std::fmt::Display for IsoSurface {
+    /// `VALUE:COLOUR:OPACITY`, which `FromStr` reads back to the same surface.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let color = crate::composite::color_text(self.rgb);
+        write!(f, "{}:{color}:{}", self.value, self.alpha)
+    }
+}
+
+impl serde::Serialize for IsoSurface {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for IsoSurface {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = <String as serde::Deserialize>::deserialize(d)?;
+        text.parse().map_err(<D::Error as serde::de::Error>::custom)
+    }
+}
+
 impl IsoSurface {
     /// Checks value, colour and opacity.
-    pub fn validate(&self) -> Result<(), String> {
-        if !self.value.is_finite() {
-            return Err(format!("iso value {} must be finite", self.value));
+    pub fn validate(&self) -> Result<(), RenderError> {
+        let unit = |c: f32| (0.0..=1.0).contains(&c);
+        if self.value.is_finite() && self.rgb.to_array().into_iter().all(unit) && unit(self.alpha) {
+            Ok(())
+        } else {
+            Err(RenderError::BadIsosurface(*self))
         }
-        if !self.rgb.to_array().iter().all(|c| (0.0..=1.0).contains(c))
-            || !(0.0..=1.0).contains(&self.alpha)
-        {
-            return Err(format!("iso {}: colour and opacity must be in [0, 1]", self.value));
-        }
-        Ok(())
     }
 }
 

@@ -10,7 +10,8 @@ use glam::Vec4;
 use std::sync::atomic::AtomicBool;
 
 use super::raycast::{render_lattice, Lattice};
-use super::{strategy, RenderError, RenderSettings, RenderStats, Strategy, Traversal};
+use super::renderer::{render_with, Cpu, Renderer};
+use super::{FrameContext, RenderError, RenderSettings, RenderStats, Traversal};
 use crate::camera::Camera;
 use crate::classify::TransferFunction;
 use crate::image::Image;
@@ -42,12 +43,15 @@ pub fn render_progressive(
     mut shown: impl FnMut(Level<'_>),
 ) -> Result<(Image, RenderStats), RenderError> {
     validate_levels(levels)?;
-    let lattice_traversal = matches!(settings.traversal, Traversal::Uniform | Traversal::Dda);
-    if settings.strategy != Strategy::RayCast || !lattice_traversal {
-        let (image, stats) = strategy::render_cancellable(volume, camera, tf, settings, cancel)?;
+    let context = FrameContext::new(volume, camera, tf, settings, cancel);
+    let lattice = settings.strategy.ray_casting().map(|r| r.traversal);
+    if !matches!(lattice, Some(Traversal::Uniform | Traversal::Dda)) {
+        let (image, stats) = render_with(&Cpu, &context)?;
         shown(Level { spacing: 1, image: &image, stats });
         return Ok((image, stats));
     }
+    settings.validate_for(volume)?;
+    Cpu.supports(settings, camera)?;
     let (width, height) = (camera.width(), camera.height());
     let mut done = vec![Vec4::ZERO; width * height];
     let mut total = RenderStats::default();
@@ -55,7 +59,7 @@ pub fn render_progressive(
     let mut last = None;
     for &spacing in levels {
         let lattice = Lattice { spacing, coarser };
-        let (pixels, stats) = render_lattice(volume, camera, tf, settings, cancel, lattice)?;
+        let (pixels, stats) = render_lattice(&context, lattice)?;
         for y in (0..height).step_by(spacing) {
             for x in (0..width).step_by(spacing) {
                 let i = y * width + x;
@@ -86,9 +90,7 @@ fn validate_levels(levels: &[usize]) -> Result<(), RenderError> {
     if ok {
         Ok(())
     } else {
-        Err(RenderError::Unsupported(format!(
-            "progressive levels {levels:?} must decrease, each a multiple of the next, and end at 1"
-        )))
+        Err(RenderError::BadLevels(levels.to_vec()))
     }
 }
 
@@ -106,7 +108,9 @@ mod tests {
         let orbit = Orbit { azimuth: 30.0, elevation: 20.0, ..Orbit::default() };
         let camera = Camera::orbit(volume.geometry(), &orbit, 37, 29).unwrap();
         for traversal in [Traversal::Uniform, Traversal::Dda] {
-            let settings = RenderSettings { traversal, jitter: true, ..RenderSettings::default() };
+            let ray = super::super::RayCasting { traversal, ..Default::default() };
+            let strategy = super::super::Strategy::RayCast(ray);
+            let settings = RenderSettings { strategy, jitter: true, ..RenderSettings::default() };
             let (direct, direct_stats) =
                 super::super::render(&volume, &camera, &tf, &settings).unwrap();
             let mut seen = Vec::new();

@@ -11,18 +11,17 @@ use rayon::prelude::*;
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use super::clip::Clip;
+use super::clip::{Clip, Plane};
+use super::context::{FrameContext, FrameTables};
 use super::integrate::{
     show_value, Classify, Classify2d, Emission, FirstHit, Integrator, PostClassify, PreIntegrate,
     Projection, RayContext, StartCompositor, WorldGradient,
 };
 use super::skip::{SkipGrid, Superblocks};
-use super::{Classification, Mode, Order, RenderError, RenderSettings, RenderStats, Traversal};
-use crate::camera::{Camera, Projection as CameraProjection, Ray};
+use super::Traversal;
+use super::{Classification, Mode, Order, RayCasting, RenderError, RenderSettings, RenderStats};
+use crate::camera::{Camera, Ray};
 use crate::classify::lut::TransferLut;
-use crate::classify::preintegrated::PreintegratedLut;
-use crate::classify::tf2d::TransferLut2d;
-use crate::classify::TransferFunction;
 use crate::composite::{
     BackToFront, Extreme, FrontToBack, LocalMaximum, Maximum, Mean, Minimum, Reducer,
 };
@@ -35,26 +34,10 @@ use std::sync::Arc;
 /// Tile side in pixels: the unit of parallel work.
 const TILE: usize = 16;
 
-/// Renders `volume` as seen by `camera` through `tf`.
-pub fn render(
-    volume: &Volume,
-    camera: &Camera,
-    tf: &TransferFunction,
-    settings: &RenderSettings,
-) -> Result<(Image, RenderStats), RenderError> {
-    render_cancellable(volume, camera, tf, settings, None)
-}
-
-/// [`render`], stopping with [`RenderError::Cancelled`] soon after `cancel` is set (it is
-/// checked before each tile).
-pub fn render_cancellable(
-    volume: &Volume,
-    camera: &Camera,
-    tf: &TransferFunction,
-    settings: &RenderSettings,
-    cancel: Option<&AtomicBool>,
-) -> Result<(Image, RenderStats), RenderError> {
-    let (pixels, stats) = render_lattice(volume, camera, tf, settings, cancel, Lattice::ALL)?;
+/// Renders the frame by ray casting (settings checked by the caller).
+pub(super) fn render_frame(frame: &FrameContext<'_>) -> Result<(Image, RenderStats), RenderError> {
+    let (pixels, stats) = render_lattice(frame, Lattice::ALL)?;
+    let camera = frame.camera;
     Ok((Image::from_associated(camera.width(), camera.height(), pixels), stats))
 }
 
@@ -78,49 +61,32 @@ impl Lattice {
 }
 
 /// Renders the pixels `lattice` selects (the others are left zero): associated RGBA.
-pub(super) fn render_lattice(
-    volume: &Volume,
-    camera: &Camera,
-    tf: &TransferFunction,
-    settings: &RenderSettings,
-    cancel: Option<&AtomicBool>,
-    lattice: Lattice,
-) -> Rendered {
-    settings.validate_for(volume)?;
-    if let (Traversal::Template(_), CameraProjection::Perspective) =
-        (settings.traversal, camera.projection())
-    {
-        return Err(RenderError::Unsupported(
-            "ray templates need an orthographic camera (use --traversal uniform or dda)".into(),
-        ));
-    }
-    super::dda::check_traversal(settings)?;
-    let geometry = volume.geometry();
-    let range = volume.value_range();
-    let step = settings.step * geometry.min_spacing();
-    let unit = tf.unit_distance().unwrap_or_else(|| geometry.min_spacing());
-    // Only DVR corrects opacity for the step; the others show the TF's own opacity.
-    let exponent = if settings.mode.uses_raw_opacity() { 1.0 } else { step / unit };
-    let lut = TransferLut::for_range(tf, range.min, range.max, volume.voxel_type(), exponent);
-    let space = RaySpace::new(geometry, step, &settings.clip);
-    let hits = hit_box(camera, &space);
+pub(super) fn render_lattice(context: &FrameContext<'_>, lattice: Lattice) -> Rendered {
+    let settings = context.settings;
+    let ray = settings.strategy.ray_casting().unwrap_or_default();
+    let geometry = context.geometry();
+    let tables = context.tables(context.step);
+    let space = RaySpace::new(geometry, context.step, &settings.clip);
+    let hits = hit_box(context.camera, &space);
     let frame = Frame {
-        camera,
+        context,
+        camera: context.camera,
         space,
         hits,
         settings,
-        volume,
-        tf,
-        lut: &lut,
-        cancel,
-        macrocells: (settings.empty_space_skipping || settings.adaptive_step)
-            .then(|| volume.macrocells()),
+        ray,
+        volume: context.volume,
+        tables: &tables,
+        lut: &tables.lut,
+        cancel: context.cancel,
+        macrocells: (ray.empty_space_skipping || ray.adaptive_step)
+            .then(|| context.volume.macrocells()),
         lattice,
     };
     if let Some(rendered) = super::packet::try_render(&frame) {
         return rendered;
     }
-    with_voxels!(volume.data(), v => frame.with_filter(VoxelGrid::new(v, geometry)))
+    with_voxels!(context.volume.data(), v => frame.with_filter(VoxelGrid::new(v, geometry)))
 }
 
 /// Orthographic views: the box of pixel coordinates outside which every ray misses the
@@ -133,13 +99,17 @@ fn hit_box(camera: &Camera, space: &RaySpace) -> Option<[f64; 4]> {
 
 /// One frame's fixed inputs, while the generic parts are chosen.
 pub(super) struct Frame<'a> {
+    pub context: &'a FrameContext<'a>,
     pub camera: &'a Camera,
     pub space: RaySpace,
     /// Orthographic views: the box of pixel coordinates outside which rays miss the kept box.
     hits: Option<[f64; 4]>,
     pub settings: &'a RenderSettings,
+    /// Ray casting's options.
+    pub ray: RayCasting,
     pub volume: &'a Volume,
-    pub tf: &'a TransferFunction,
+    /// The tables baked for the step.
+    pub tables: &'a FrameTables,
     pub lut: &'a TransferLut,
     pub cancel: Option<&'a AtomicBool>,
     /// The volume's macrocells when empty-space skipping is on.
@@ -177,26 +147,24 @@ impl Frame<'_> {
     }
 
     pub(super) fn world_gradient(&self) -> WorldGradient {
-        let d = DMat3::from_cols_array_2d(&self.geometry().direction()).transpose();
-        WorldGradient(d.inverse().transpose().as_mat3())
+        self.context.world_gradient
     }
 
     /// Gradients shorter than this count as vanished.
     pub(super) fn min_gradient(&self) -> f32 {
-        let width = self.volume.value_range().width();
-        (((width * 1e-6) / self.geometry().min_spacing()) as f32).max(f32::MIN_POSITIVE)
+        self.context.min_gradient
     }
 
     fn with_mode<S: Sampler>(&self, sampler: &S) -> Rendered {
         let s = self.settings;
-        match s.mode {
-            Mode::Dvr => self.with_classification(sampler),
+        match &s.mode {
+            Mode::Dvr(classification) => self.with_classification(sampler, classification),
             Mode::Mip => self.project::<S, Maximum>(sampler),
             Mode::Minip => self.project::<S, Minimum>(sampler),
             Mode::Average => self.project::<S, Mean>(sampler),
-            Mode::Lmip => self.project::<S, LocalMaximum>(sampler),
-            Mode::Iso => {
-                let mut surfaces = s.isosurfaces.clone();
+            Mode::Lmip { .. } => self.project::<S, LocalMaximum>(sampler),
+            Mode::Iso(surfaces) => {
+                let mut surfaces = surfaces.clone();
                 surfaces.sort_by(|a, b| a.value.total_cmp(&b.value));
                 let hit = FirstHit {
                     surfaces: &surfaces,
@@ -211,8 +179,8 @@ impl Frame<'_> {
                 });
                 self.run(sampler, &hit, false, skip.as_ref())
             }
-            Mode::Slice => self.march(|ray, _| Traced {
-                pixel: self.slice(sampler, &ray),
+            Mode::Slice(plane) => self.march(|ray, _| Traced {
+                pixel: self.slice(sampler, plane, &ray),
                 samples: 1,
                 ..Traced::default()
             }),
@@ -223,14 +191,14 @@ impl Frame<'_> {
         let p = Projection::<R> {
             lut: self.lut,
             background: self.settings.background,
-            threshold: self.settings.lmip_threshold,
+            threshold: self.settings.mode.lmip_threshold(),
             reducer: PhantomData,
         };
         // The reducers that can skip judge blocks by their range alone.
         let skips = matches!(self.settings.mode, Mode::Mip | Mode::Minip);
         let skip = if skips { self.skip_grid(false, |_| true) } else { None };
         if let (Some(extreme), Traversal::Uniform, Some(grid)) =
-            (R::EXTREME, self.settings.traversal, skip.as_ref())
+            (R::EXTREME, self.ray.traversal, skip.as_ref())
         {
             let lanes = super::packet::RunExtremum::for_frame(self);
             let superblocks = grid.superblocks();
@@ -337,7 +305,7 @@ impl Frame<'_> {
     ) -> Option<SkipGrid<'_>> {
         let cells = self.macrocells.as_deref()?;
         let dims = self.volume.dims();
-        Some(if self.settings.empty_space_skipping {
+        Some(if self.ray.empty_space_skipping {
             SkipGrid::new(cells, dims, dilated, visible)
         } else {
             SkipGrid::new(cells, dims, dilated, |_| true)
@@ -351,7 +319,7 @@ impl Frame<'_> {
         max_opacity: impl Fn([f32; 2]) -> f32,
     ) -> Option<SkipGrid<'g>> {
         match grid {
-            Some(g) if self.settings.adaptive_step => Some(g.with_strides(max_opacity)),
+            Some(g) if self.ray.adaptive_step => Some(g.with_strides(max_opacity)),
             other => other,
         }
     }
@@ -365,38 +333,27 @@ impl Frame<'_> {
         self.skip_grid(true, visible)
     }
 
-    fn with_classification<S: Sampler>(&self, sampler: &S) -> Rendered {
-        let geometry = self.geometry();
-        let range = self.volume.value_range();
-        let step = self.settings.step * geometry.min_spacing();
+    fn with_classification<S: Sampler>(
+        &self,
+        sampler: &S,
+        classification: &Classification,
+    ) -> Rendered {
         let lut = self.lut;
-        match &self.settings.classification {
-            Classification::PostClassified => {
+        match (classification, &self.tables.preintegrated, &self.tables.tf2d) {
+            (Classification::PreIntegrated, Some(table), _) => {
+                // The slab table sees the TF between entries: widen the test by one entry.
+                let skip = self.pair_skip_grid(|r| lut.any_visible(r[0], r[1], 1));
+                self.with_order(sampler, PreIntegrate(table), skip)
+            }
+            (Classification::TwoD(_), _, Some(table)) => {
+                let skip = self.skip_grid(false, |r| table.any_visible(r[0], r[1], 0));
+                let skip = self.adaptive(skip, |r| table.max_opacity(r[0], r[1]));
+                self.with_order(sampler, Classify2d(table), skip)
+            }
+            _ => {
                 let skip = self.skip_grid(false, |r| lut.any_visible(r[0], r[1], 0));
                 let skip = self.adaptive(skip, |r| lut.max_opacity(r[0], r[1]));
                 self.with_order(sampler, PostClassify(self.lut), skip)
-            }
-            Classification::PreIntegrated => {
-                let unit = self.tf.unit_distance().unwrap_or_else(|| geometry.min_spacing());
-                let table = PreintegratedLut::bake(self.tf, range.min, range.max, step / unit);
-                // The slab table sees the TF between entries: widen the test by one entry.
-                let skip = self.pair_skip_grid(|r| lut.any_visible(r[0], r[1], 1));
-                self.with_order(sampler, PreIntegrate(&table), skip)
-            }
-            Classification::TwoD(tf2d) => {
-                let unit = tf2d.unit_distance().unwrap_or_else(|| geometry.min_spacing());
-                let span = tf2d.gradient_span(self.volume.max_gradient_with(max_gradient_estimate));
-                let table = TransferLut2d::bake(
-                    tf2d,
-                    range.min,
-                    range.max,
-                    self.volume.voxel_type(),
-                    span,
-                    step / unit,
-                );
-                let skip = self.skip_grid(false, |r| table.any_visible(r[0], r[1], 0));
-                let skip = self.adaptive(skip, |r| table.max_opacity(r[0], r[1]));
-                self.with_order(sampler, Classify2d(&table), skip)
             }
         }
     }
@@ -423,7 +380,7 @@ impl Frame<'_> {
         Emission {
             classify,
             shading: self.settings.shading,
-            gradient_opacity: self.tf.gradient_opacity(),
+            gradient_opacity: self.context.transfer.gradient_opacity(),
             world_gradient: self.world_gradient(),
             min_gradient: self.min_gradient(),
             early_ray_termination: self.settings.early_ray_termination,
@@ -441,7 +398,7 @@ impl Frame<'_> {
         reverse: bool,
         skip: Option<&SkipGrid<'_>>,
     ) -> Rendered {
-        match self.settings.traversal {
+        match self.ray.traversal {
             Traversal::Uniform => self.march(|ray, jitter| {
                 self.trace_skipping(sampler, integrator, ray, jitter, reverse, skip)
             }),
@@ -619,9 +576,8 @@ impl Frame<'_> {
 
     /// Slice mode: the value where the ray meets the plane, inside the kept part of the
     /// volume, through the TF over the background.
-    fn slice<S: Sampler>(&self, sampler: &S, ray: &Ray) -> Vec4 {
+    fn slice<S: Sampler>(&self, sampler: &S, plane: &Plane, ray: &Ray) -> Vec4 {
         let background = self.settings.background;
-        let plane = self.settings.slice_plane.expect("validated: slice mode has a plane");
         let (n, d) = plane.in_voxel_space(self.geometry());
         let (o, dir) = self.space.to_voxel(ray);
         let hit = self.space.interval(o, dir).and_then(|(t0, t1)| {
@@ -652,43 +608,6 @@ fn jitter_fraction(x: usize, y: usize) -> f64 {
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^= z >> 31;
     (z >> 11) as f64 / (1u64 << 53) as f64
-}
-
-/// The largest central-difference gradient magnitude over the voxel centres (world units),
-/// for the gradient axis of a 2D TF that does not bound it.
-fn max_gradient_estimate(volume: &Volume) -> f64 {
-    let g = volume.geometry();
-    let [nx, ny, nz] = g.dims();
-    let s = g.spacing();
-    let at = |i: usize, j: usize, k: usize| volume.value(i, j, k) as f64;
-    let diff = |lo: f64, hi: f64, h: f64| (hi - lo) / h;
-    (0..nz)
-        .into_par_iter()
-        .map(|k| {
-            let mut best = 0.0f64;
-            for j in 0..ny {
-                for i in 0..nx {
-                    let gx = diff(
-                        at(i.saturating_sub(1), j, k),
-                        at((i + 1).min(nx - 1), j, k),
-                        2.0 * s[0],
-                    );
-                    let gy = diff(
-                        at(i, j.saturating_sub(1), k),
-                        at(i, (j + 1).min(ny - 1), k),
-                        2.0 * s[1],
-                    );
-                    let gz = diff(
-                        at(i, j, k.saturating_sub(1)),
-                        at(i, j, (k + 1).min(nz - 1)),
-                        2.0 * s[2],
-                    );
-                    best = best.max((gx * gx + gy * gy + gz * gz).sqrt());
-                }
-            }
-            best
-        })
-        .reduce(|| 0.0, f64::max)
 }
 
 /// The part of a ray inside the kept volume, in voxel space.
@@ -849,7 +768,8 @@ pub(crate) mod tests {
                 }
                 assert!(outside > 0 && hit > 0, "azimuth {azimuth}: {outside} outside, {hit} hit");
             }
-            let orbit = Orbit { projection: CameraProjection::Perspective, ..Orbit::default() };
+            let orbit =
+                Orbit { projection: crate::camera::Projection::Perspective, ..Orbit::default() };
             assert!(hit_box(&Camera::orbit(&geometry, &orbit, 96, 80).unwrap(), &space).is_none());
         }
     }

@@ -50,7 +50,7 @@
 //! Work is split into fixed image tiles rendered in parallel, each pixel by one tile, so any
 //! thread count gives the same image.
 
-use glam::{DMat3, DVec3, Vec3, Vec4};
+use glam::{DVec3, Vec3, Vec4};
 use rayon::prelude::*;
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -58,18 +58,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::base_plane::principal_axis;
 use super::integrate::{
     Classify, Emission, Integrator, PostClassify, PreIntegrate, Projection, RayContext,
-    StartCompositor, WorldGradient,
+    StartCompositor,
 };
 use super::raycast::RaySpace;
-use super::{Classification, Mode, Order, RenderError, RenderSettings, RenderStats, Traversal};
+use super::{Classification, FrameContext, FrameTables, Mode, Order, RenderError};
+use super::{RenderSettings, RenderStats};
 use crate::camera::Camera;
-use crate::classify::lut::TransferLut;
-use crate::classify::preintegrated::PreintegratedLut;
-use crate::classify::TransferFunction;
 use crate::composite::{BackToFront, FrontToBack, LocalMaximum, Maximum, Mean, Minimum, Reducer};
 use crate::image::Image;
 use crate::sample::{Filter, GridLayout, Nearest, Sampler, Trilinear, VoxelGrid};
-use crate::volume::{Geometry, Volume, Voxel};
+use crate::volume::{Geometry, Voxel};
 use crate::with_voxels;
 
 /// Tile side in pixels: the unit of parallel work.
@@ -101,15 +99,8 @@ pub fn stack_axis(geometry: &Geometry, camera: &Camera) -> (usize, bool) {
 }
 
 /// Renders with axis-aligned slice stacks and bilinear slices (2D texture slicing).
-pub(crate) fn render_2d(
-    volume: &Volume,
-    camera: &Camera,
-    tf: &TransferFunction,
-    settings: &RenderSettings,
-    cancel: Option<&AtomicBool>,
-) -> Result<(Image, RenderStats), RenderError> {
-    refuse(settings)?;
-    let geometry = volume.geometry();
+pub(crate) fn render_2d(frame: &FrameContext<'_>) -> Result<(Image, RenderStats), RenderError> {
+    let (geometry, camera) = (frame.geometry(), frame.camera);
     let (axis, increasing) = stack_axis(geometry, camera);
     let n = geometry.dims()[axis];
     let forward = geometry.voxel_from_world_linear() * camera.forward();
@@ -121,56 +112,22 @@ pub(crate) fn render_2d(
         // World distance between slices along the central ray.
         reference: 1.0 / forward[axis].abs().max(1e-12),
     };
-    run(volume, camera, tf, settings, cancel, &stack)
+    run(frame, &stack)
 }
 
 /// Renders with view-aligned slices sampled trilinearly (3D texture slicing).
-pub(crate) fn render_3d(
-    volume: &Volume,
-    camera: &Camera,
-    tf: &TransferFunction,
-    settings: &RenderSettings,
-    cancel: Option<&AtomicBool>,
-) -> Result<(Image, RenderStats), RenderError> {
-    refuse(settings)?;
-    let geometry = volume.geometry();
-    let normal = camera.forward();
+pub(crate) fn render_3d(frame: &FrameContext<'_>) -> Result<(Image, RenderStats), RenderError> {
+    let geometry = frame.geometry();
+    let normal = frame.camera.forward();
     let depths = geometry.world_corners().map(|c| normal.dot(c));
     let near = depths.iter().copied().fold(f64::INFINITY, f64::min);
     let far = depths.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let step = settings.step * geometry.min_spacing();
+    let step = frame.step;
     // The small tolerance keeps a plane that lands on the far corner by rounding.
     let count = ((far - near) / step + 1e-6).floor() as usize + 1;
     let stack =
         Stack { kind: Planes::View(normal), front: near, spacing: step, count, reference: step };
-    run(volume, camera, tf, settings, cancel, &stack)
-}
-
-/// Refuses what texture slicing does not do.
-fn refuse(settings: &RenderSettings) -> Result<(), RenderError> {
-    let name = settings.strategy;
-    let unsupported = |what: &str| Err(RenderError::Unsupported(format!("{name}: {what}")));
-    if matches!(settings.mode, Mode::Iso | Mode::Slice) {
-        let mode = if settings.mode == Mode::Iso { "iso" } else { "slice" };
-        return unsupported(&format!(
-            "mode {mode} is not supported (dvr, mip, minip, average and lmip are); use --strategy raycast"
-        ));
-    }
-    if settings.mode == Mode::Dvr {
-        if let Classification::TwoD(_) = settings.classification {
-            return unsupported("2D transfer functions are supported by --strategy raycast only");
-        }
-    }
-    if settings.jitter {
-        return unsupported("jitter offsets ray samples; slices lie on fixed planes");
-    }
-    if settings.traversal != Traversal::Uniform {
-        return unsupported(&format!(
-            "--traversal {} applies to --strategy raycast only",
-            settings.traversal
-        ));
-    }
-    Ok(())
+    run(frame, &stack)
 }
 
 /// Which planes cut the volume.
@@ -214,54 +171,32 @@ struct PixelRay {
 
 /// One frame's fixed inputs.
 struct Frame<'a> {
+    context: &'a FrameContext<'a>,
     camera: &'a Camera,
     space: RaySpace,
     stack: Stack,
     settings: &'a RenderSettings,
-    tf: &'a TransferFunction,
     cancel: Option<&'a AtomicBool>,
     perspective: bool,
-    /// The table, opacity corrected for the reference plane distance (DVR).
-    lut: TransferLut,
-    /// The volume's value range.
-    range: (f64, f64),
-    /// The TF's unit distance (world).
-    unit: f64,
-    world_gradient: WorldGradient,
-    min_gradient: f32,
+    /// The tables, opacity corrected for the reference plane distance (DVR).
+    tables: FrameTables,
 }
 
 type Rendered = Result<(Vec<Vec4>, RenderStats), RenderError>;
 
-fn run(
-    volume: &Volume,
-    camera: &Camera,
-    tf: &TransferFunction,
-    settings: &RenderSettings,
-    cancel: Option<&AtomicBool>,
-    stack: &Stack,
-) -> Result<(Image, RenderStats), RenderError> {
-    let geometry = volume.geometry();
-    let step = settings.step * geometry.min_spacing();
-    let range = volume.value_range();
-    let unit = tf.unit_distance().unwrap_or_else(|| geometry.min_spacing());
-    // Only DVR corrects opacity for the distance; the projections show the TF's own opacity.
-    let exponent = if settings.mode.uses_raw_opacity() { 1.0 } else { stack.reference / unit };
+fn run(context: &FrameContext<'_>, stack: &Stack) -> Result<(Image, RenderStats), RenderError> {
+    let (geometry, camera, settings) = (context.geometry(), context.camera, context.settings);
     let frame = Frame {
+        context,
         camera,
-        space: RaySpace::new(geometry, step, &settings.clip),
+        space: RaySpace::new(geometry, context.step, &settings.clip),
         stack: *stack,
         settings,
-        tf,
-        cancel,
+        cancel: context.cancel,
         perspective: camera.eye().is_some(),
-        lut: TransferLut::for_range(tf, range.min, range.max, volume.voxel_type(), exponent),
-        range: (range.min, range.max),
-        unit,
-        world_gradient: world_gradient(geometry),
-        min_gradient: min_gradient(volume),
+        tables: context.tables(stack.reference),
     };
-    let (pixels, stats) = with_voxels!(volume.data(), v => {
+    let (pixels, stats) = with_voxels!(context.volume.data(), v => {
         match (settings.filter, stack.kind) {
             (Filter::Nearest, _) => frame.with_mode(&Nearest(VoxelGrid::new(v, geometry))),
             (Filter::Trilinear, Planes::Axis(axis)) => {
@@ -275,43 +210,26 @@ fn run(
     Ok((Image::from_associated(camera.width(), camera.height(), pixels), stats))
 }
 
-/// The per-axis gradient mapped to world space, `D^{-T}` (as the ray caster maps it).
-pub(super) fn world_gradient(geometry: &Geometry) -> WorldGradient {
-    let d = DMat3::from_cols_array_2d(&geometry.direction()).transpose();
-    WorldGradient(d.inverse().transpose().as_mat3())
-}
-
-/// Gradients shorter than this count as vanished: no shading there (as the ray caster).
-pub(super) fn min_gradient(volume: &Volume) -> f32 {
-    let width = volume.value_range().width();
-    (((width * 1e-6) / volume.geometry().min_spacing()) as f32).max(f32::MIN_POSITIVE)
-}
-
 impl Frame<'_> {
     fn with_mode<S: Sampler>(&self, sampler: &S) -> Rendered {
-        match self.settings.mode {
-            Mode::Dvr => match self.settings.classification {
-                Classification::PreIntegrated => {
-                    let (min, max) = self.range;
-                    let thickness = self.stack.reference / self.unit;
-                    let table = PreintegratedLut::bake(self.tf, min, max, thickness);
-                    self.with_order(sampler, PreIntegrate(&table))
-                }
-                _ => self.with_order(sampler, PostClassify(&self.lut)),
-            },
-            Mode::Mip => self.project::<S, Maximum>(sampler),
-            Mode::Minip => self.project::<S, Minimum>(sampler),
-            Mode::Average => self.project::<S, Mean>(sampler),
-            Mode::Lmip => self.project::<S, LocalMaximum>(sampler),
-            Mode::Iso | Mode::Slice => unreachable!("refused before the frame"),
+        match (&self.settings.mode, &self.tables.preintegrated) {
+            (Mode::Dvr(Classification::PreIntegrated), Some(table)) => {
+                self.with_order(sampler, PreIntegrate(table))
+            }
+            (Mode::Dvr(_), _) => self.with_order(sampler, PostClassify(&self.tables.lut)),
+            (Mode::Mip, _) => self.project::<S, Maximum>(sampler),
+            (Mode::Minip, _) => self.project::<S, Minimum>(sampler),
+            (Mode::Average, _) => self.project::<S, Mean>(sampler),
+            (Mode::Lmip { .. }, _) => self.project::<S, LocalMaximum>(sampler),
+            (Mode::Iso(_) | Mode::Slice(_), _) => unreachable!("refused before the frame"),
         }
     }
 
     fn project<S: Sampler, R: Reducer>(&self, sampler: &S) -> Rendered {
         let p = Projection::<R> {
-            lut: &self.lut,
+            lut: &self.tables.lut,
             background: self.settings.background,
-            threshold: self.settings.lmip_threshold,
+            threshold: self.settings.mode.lmip_threshold(),
             reducer: PhantomData,
         };
         // Projections visit the planes front to back, as the ray caster visits its samples.
@@ -333,9 +251,9 @@ impl Frame<'_> {
         Emission {
             classify,
             shading: self.settings.shading,
-            gradient_opacity: self.tf.gradient_opacity(),
-            world_gradient: self.world_gradient,
-            min_gradient: self.min_gradient,
+            gradient_opacity: self.context.transfer.gradient_opacity(),
+            world_gradient: self.context.world_gradient,
+            min_gradient: self.context.min_gradient,
             early_ray_termination: self.settings.early_ray_termination,
             background: self.settings.background,
             compositor: PhantomData,
@@ -589,7 +507,7 @@ impl<T: Voxel> Sampler for PlaneBilinear<'_, T> {
 mod tests {
     use super::*;
     use crate::camera::{Orbit, Projection};
-    use crate::volume::VoxelType;
+    use crate::volume::{Volume, VoxelType};
 
     #[test]
     fn plane_bilinear_equals_trilinear_on_voxel_planes() {

@@ -1,28 +1,15 @@
 //! The strategy of a frame: which family of algorithms turns the volume into an image, and
-//! for ray casting, how a ray visits the volume.
+//! for ray casting, how a ray visits the volume and which accelerations it uses.
 
-use serde::{Deserialize, Serialize};
-use std::fmt;
-use std::str::FromStr;
-use std::sync::atomic::AtomicBool;
-
-use super::{
-    fourier, raycast, shear_warp, slicing, splat, RenderError, RenderSettings, RenderStats,
-};
-use crate::camera::Camera;
-use crate::classify::TransferFunction;
-use crate::image::Image;
-use crate::volume::Volume;
+use crate::choice::choice;
 
 /// The order of the loops that make a frame. All reuse the same sampling, classification,
-/// shading and compositing, and agree with ray casting within stated tolerances.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+/// shading and compositing, and agree with ray casting within stated tolerances. Ray
+/// casting carries its own options; the others have none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Strategy {
-    /// Image order: one ray per pixel ([`Traversal`] says how it visits the volume).
-    #[default]
-    #[serde(rename = "raycast")]
-    RayCast,
+    /// Image order: one ray per pixel.
+    RayCast(RayCasting),
     /// Object order: Westover's splatting with a sheet buffer.
     Splat,
     /// Object order: axis-aligned slice stacks, bilinear (2D texture mapping).
@@ -35,68 +22,156 @@ pub enum Strategy {
     Fourier,
 }
 
-/// The strategy names [`Strategy::from_str`] accepts.
-pub const STRATEGY_NAMES: &[&str] =
-    &["raycast", "splat", "slice2d", "slice3d", "shear-warp", "fourier"];
-
-impl Strategy {
-    /// Every strategy, in the order of [`STRATEGY_NAMES`].
-    pub const ALL: [Strategy; 6] = [
-        Strategy::RayCast,
-        Strategy::Splat,
-        Strategy::Slice2d,
-        Strategy::Slice3d,
-        Strategy::ShearWarp,
-        Strategy::Fourier,
-    ];
-
-    /// The name used on the command line.
-    pub fn name(self) -> &'static str {
-        STRATEGY_NAMES[Strategy::ALL.iter().position(|&s| s == self).unwrap_or(0)]
+impl Default for Strategy {
+    /// Ray casting with its default options.
+    fn default() -> Self {
+        Strategy::RayCast(RayCasting::default())
     }
 }
 
-impl fmt::Display for Strategy {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
+/// The options of ray casting: how a ray visits the volume, and the accelerations (which
+/// never change an image, except the adaptive step, which takes fewer samples).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RayCasting {
+    /// How a ray visits the volume.
+    pub traversal: Traversal,
+    /// Leap over macrocells the transfer function makes invisible.
+    pub empty_space_skipping: bool,
+    /// DVR: in macrocells whose largest step-corrected opacity is low, take every second or
+    /// fourth sample, its opacity corrected for the longer step.
+    pub adaptive_step: bool,
+    /// Trace eight rays at a time in SIMD lanes where the configuration and the CPU allow
+    /// (post-classified DVR, front to back, uniform steps, trilinear, u8 or u16 voxels;
+    /// AVX2). The pixels are bitwise those of the one-ray-at-a-time path.
+    pub ray_packets: bool,
 }
 
-impl FromStr for Strategy {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "raycast" | "ray-cast" | "raycasting" => Ok(Strategy::RayCast),
-            "splat" | "splatting" => Ok(Strategy::Splat),
-            "slice2d" => Ok(Strategy::Slice2d),
-            "slice3d" => Ok(Strategy::Slice3d),
-            "shear-warp" | "shearwarp" => Ok(Strategy::ShearWarp),
-            "fourier" => Ok(Strategy::Fourier),
-            other => {
-                Err(format!("unknown strategy '{other}' (expected {})", STRATEGY_NAMES.join(", ")))
-            }
+impl Default for RayCasting {
+    fn default() -> Self {
+        RayCasting {
+            traversal: Traversal::Uniform,
+            empty_space_skipping: true,
+            adaptive_step: false,
+            ray_packets: true,
         }
     }
 }
 
+/// A strategy without its options: what a request names and the capability table lists.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum StrategyKind {
+    /// [`Strategy::RayCast`].
+    #[default]
+    RayCast,
+    /// [`Strategy::Splat`].
+    Splat,
+    /// [`Strategy::Slice2d`].
+    Slice2d,
+    /// [`Strategy::Slice3d`].
+    Slice3d,
+    /// [`Strategy::ShearWarp`].
+    ShearWarp,
+    /// [`Strategy::Fourier`].
+    Fourier,
+}
+
+choice!(StrategyKind, "strategy", [
+    StrategyKind::RayCast => "raycast" | "ray-cast" | "raycasting",
+    StrategyKind::Splat => "splat" | "splatting",
+    StrategyKind::Slice2d => "slice2d",
+    StrategyKind::Slice3d => "slice3d",
+    StrategyKind::ShearWarp => "shear-warp" | "shearwarp",
+    StrategyKind::Fourier => "fourier",
+]);
+
+impl StrategyKind {
+    /// The strategy with its default options.
+    pub fn with_defaults(self) -> Strategy {
+        match self {
+            StrategyKind::RayCast => Strategy::default(),
+            StrategyKind::Splat => Strategy::Splat,
+            StrategyKind::Slice2d => Strategy::Slice2d,
+            StrategyKind::Slice3d => Strategy::Slice3d,
+            StrategyKind::ShearWarp => Strategy::ShearWarp,
+            StrategyKind::Fourier => Strategy::Fourier,
+        }
+    }
+
+    /// What the algorithm is called in prose (messages).
+    pub fn description(self) -> &'static str {
+        match self {
+            StrategyKind::RayCast => "ray casting",
+            StrategyKind::Splat => "splatting",
+            StrategyKind::Slice2d => "2D texture slicing",
+            StrategyKind::Slice3d => "3D texture slicing",
+            StrategyKind::ShearWarp => "shear-warp",
+            StrategyKind::Fourier => "Fourier volume rendering",
+        }
+    }
+}
+
+impl Strategy {
+    /// The strategy without its options.
+    pub fn kind(self) -> StrategyKind {
+        match self {
+            Strategy::RayCast(_) => StrategyKind::RayCast,
+            Strategy::Splat => StrategyKind::Splat,
+            Strategy::Slice2d => StrategyKind::Slice2d,
+            Strategy::Slice3d => StrategyKind::Slice3d,
+            Strategy::ShearWarp => StrategyKind::ShearWarp,
+            Strategy::Fourier => StrategyKind::Fourier,
+        }
+    }
+
+    /// The strategy's name (as [`StrategyKind`] writes it).
+    pub fn name(self) -> &'static str {
+        self.kind().name()
+    }
+
+    /// Ray casting's options; `None` for the other strategies.
+    pub fn ray_casting(self) -> Option<RayCasting> {
+        match self {
+            Strategy::RayCast(options) => Some(options),
+            _ => None,
+        }
+    }
+}
+
+impl std::fmt::Display for Strategy {
+    /// The name; ray casting's options are not part of it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Strategy {
+    type Err = String;
+    /// A strategy's name, with its default options.
+    fn from_str(s: &str) -> Result<Self, String> {
+        s.parse::<StrategyKind>().map(StrategyKind::with_defaults)
+    }
+}
+
 /// Neighbourhood of the voxels a digital ray steps through.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Connectivity {
     /// Face neighbours only: a step changes one coordinate.
-    #[serde(rename = "6")]
     Six,
     /// Face and edge neighbours: a step changes at most two coordinates.
-    #[serde(rename = "18")]
     Eighteen,
     /// Face, edge and corner neighbours: one voxel per slice (Bresenham in 3D).
     #[default]
-    #[serde(rename = "26")]
     TwentySix,
 }
 
+choice!(Connectivity, "connectivity", [
+    Connectivity::Six => "6",
+    Connectivity::Eighteen => "18",
+    Connectivity::TwentySix => "26",
+]);
+
 /// How a ray cast visits the volume.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(try_from = "String", into = "String")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Traversal {
     /// Samples at equal steps along the ray (the reference).
     #[default]
@@ -109,80 +184,13 @@ pub enum Traversal {
     Template(Connectivity),
 }
 
-/// The traversal names [`Traversal::from_str`] accepts.
-pub const TRAVERSAL_NAMES: &[&str] =
-    &["uniform", "dda", "template", "template-26", "template-18", "template-6"];
-
-impl fmt::Display for Traversal {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Traversal::Uniform => "uniform",
-            Traversal::Dda => "dda",
-            Traversal::Template(Connectivity::TwentySix) => "template-26",
-            Traversal::Template(Connectivity::Eighteen) => "template-18",
-            Traversal::Template(Connectivity::Six) => "template-6",
-        })
-    }
-}
-
-impl TryFrom<String> for Traversal {
-    type Error = String;
-    fn try_from(s: String) -> Result<Self, String> {
-        s.parse()
-    }
-}
-
-impl From<Traversal> for String {
-    fn from(t: Traversal) -> String {
-        t.to_string()
-    }
-}
-
-impl FromStr for Traversal {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "uniform" => Ok(Traversal::Uniform),
-            "dda" => Ok(Traversal::Dda),
-            "template" | "template-26" => Ok(Traversal::Template(Connectivity::TwentySix)),
-            "template-18" => Ok(Traversal::Template(Connectivity::Eighteen)),
-            "template-6" => Ok(Traversal::Template(Connectivity::Six)),
-            other => Err(format!(
-                "unknown traversal '{other}' (expected {})",
-                TRAVERSAL_NAMES.join(", ")
-            )),
-        }
-    }
-}
-
-/// Renders `volume` as seen by `camera` through `tf` with the settings' strategy.
-pub fn render(
-    volume: &Volume,
-    camera: &Camera,
-    tf: &TransferFunction,
-    settings: &RenderSettings,
-) -> Result<(Image, RenderStats), RenderError> {
-    render_cancellable(volume, camera, tf, settings, None)
-}
-
-/// [`render`], stopping with [`RenderError::Cancelled`] soon after `cancel` is set.
-pub fn render_cancellable(
-    volume: &Volume,
-    camera: &Camera,
-    tf: &TransferFunction,
-    settings: &RenderSettings,
-    cancel: Option<&AtomicBool>,
-) -> Result<(Image, RenderStats), RenderError> {
-    settings.validate_for(volume)?;
-    match settings.strategy {
-        Strategy::RayCast => raycast::render_cancellable(volume, camera, tf, settings, cancel),
-        Strategy::Splat => splat::render(volume, camera, tf, settings, cancel),
-        Strategy::Slice2d => slicing::render_2d(volume, camera, tf, settings, cancel),
-        Strategy::Slice3d => slicing::render_3d(volume, camera, tf, settings, cancel),
-        Strategy::ShearWarp => shear_warp::render(volume, camera, tf, settings, cancel),
-        Strategy::Fourier => fourier::render(volume, camera, tf, settings, cancel),
-    }
-}
+choice!(Traversal, "traversal", [
+    Traversal::Uniform => "uniform",
+    Traversal::Dda => "dda",
+    Traversal::Template(Connectivity::TwentySix) => "template-26" | "template",
+    Traversal::Template(Connectivity::Eighteen) => "template-18",
+    Traversal::Template(Connectivity::Six) => "template-6",
+]);
 
 #[cfg(test)]
 mod tests {
@@ -190,14 +198,24 @@ mod tests {
 
     #[test]
     fn names_round_trip() {
-        for s in Strategy::ALL {
-            assert_eq!(s.name().parse::<Strategy>(), Ok(s));
+        for &s in StrategyKind::ALL {
+            assert_eq!(s.name().parse::<StrategyKind>(), Ok(s));
+            assert_eq!(s.with_defaults().kind(), s);
+            assert_eq!(s.with_defaults().to_string().parse::<Strategy>(), Ok(s.with_defaults()));
         }
-        for name in TRAVERSAL_NAMES {
-            let t: Traversal = name.parse().unwrap();
+        for &t in Traversal::ALL {
             assert_eq!(t.to_string().parse::<Traversal>(), Ok(t));
         }
-        assert!("warp".parse::<Strategy>().unwrap_err().contains("shear-warp"));
+        assert_eq!(
+            "template".parse::<Traversal>(),
+            Ok(Traversal::Template(Connectivity::TwentySix))
+        );
+        assert!("warp".parse::<StrategyKind>().unwrap_err().contains("shear-warp"));
         assert!("bresenham".parse::<Traversal>().unwrap_err().contains("template-18"));
+        assert_eq!(serde_json::to_string(&StrategyKind::ShearWarp).unwrap(), "\"shear-warp\"");
+        assert_eq!(
+            serde_json::to_string(&Traversal::Template(Connectivity::Six)).unwrap(),
+            "\"template-6\""
+        );
     }
 }

@@ -69,15 +69,15 @@ use glam::{DVec3, Vec4};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use super::capability;
 use super::clip::Clip;
 use super::integrate::show_value;
 use super::raycast::RaySpace;
-use super::{Mode, RenderError, RenderSettings, RenderStats};
+use super::{Feature, FrameContext, Limitation, RenderError, RenderSettings, RenderStats};
+use super::{StrategyKind, Unsupported};
 use crate::camera::{Camera, ParallelGrid};
-use crate::classify::lut::TransferLut;
 use crate::classify::TransferFunction;
 use crate::image::Image;
-use crate::sample::Filter;
 use crate::volume::{Volume, Voxel};
 use crate::with_voxels;
 use kernel::MAX_TAPS;
@@ -139,21 +139,16 @@ impl Default for FourierOptions {
 impl FourierOptions {
     /// Checks the ranges.
     pub fn validate(&self) -> Result<(), RenderError> {
-        let bad = |what: String| Err(RenderError::Unsupported(what));
-        if !(self.oversampling.is_finite() && (1.25..=4.0).contains(&self.oversampling)) {
-            return bad(format!("fourier oversampling {} must be in [1.25, 4]", self.oversampling));
-        }
-        if !(2..=MAX_TAPS).contains(&self.kernel_taps) {
-            return bad(format!(
-                "fourier kernel taps {} must be in 2..={MAX_TAPS}",
-                self.kernel_taps
-            ));
-        }
-        if !(1..=3).contains(&self.lobes) {
-            return bad(format!("fourier lobes {} must be in 1..=3", self.lobes));
-        }
-        if !(self.direct_chord.is_finite() && (0.0..=16.0).contains(&self.direct_chord)) {
-            return bad(format!("fourier direct chord {} must be in [0, 16]", self.direct_chord));
+        let checks = [
+            ("fourier oversampling", self.oversampling, 1.25, 4.0),
+            ("fourier kernel taps", self.kernel_taps as f64, 2.0, MAX_TAPS as f64),
+            ("fourier lobes", f64::from(self.lobes), 1.0, 3.0),
+            ("fourier direct chord", self.direct_chord, 0.0, 16.0),
+        ];
+        for (option, value, min, max) in checks {
+            if !(value.is_finite() && (min..=max).contains(&value)) {
+                return Err(RenderError::OutOfRange { option, value, min, max });
+            }
         }
         Ok(())
     }
@@ -203,37 +198,13 @@ pub struct FourierVolume {
     options: FourierOptions,
 }
 
-fn unsupported(message: impl Into<String>) -> RenderError {
-    RenderError::Unsupported(message.into())
+/// A view or volume this strategy cannot render.
+fn limited(why: Limitation) -> RenderError {
+    RenderError::Limited { strategy: StrategyKind::Fourier, why }
 }
 
 fn cancelled(cancel: Option<&AtomicBool>) -> bool {
     cancel.is_some_and(|c| c.load(Ordering::Relaxed))
-}
-
-/// Checks that a frame's settings are ones this strategy makes.
-fn check_settings(settings: &RenderSettings) -> Result<(), RenderError> {
-    if settings.mode != Mode::Average {
-        return Err(unsupported(
-            "the fourier strategy makes X-ray projections: use --mode average",
-        ));
-    }
-    if settings.shading.is_some() {
-        return Err(unsupported(
-            "the fourier strategy makes unshaded X-ray projections: drop the shading",
-        ));
-    }
-    if settings.clip != Clip::default() {
-        return Err(unsupported(
-            "the fourier strategy projects the whole volume: crop boxes and clip planes are not supported",
-        ));
-    }
-    if settings.filter != Filter::Trilinear {
-        return Err(unsupported(
-            "the fourier strategy reconstructs the trilinear field: use --filter trilinear",
-        ));
-    }
-    Ok(())
 }
 
 impl FourierVolume {
@@ -266,25 +237,19 @@ impl FourierVolume {
         });
         let bytes = spectrum_bytes(sizes, options.kernel_taps);
         if bytes.is_none_or(|b| b > options.max_bytes) {
-            let need =
-                bytes.map_or_else(|| "more than 2^64 bytes".into(), |b| format!("{} MiB", b >> 20));
-            return Err(unsupported(format!(
-                "the fourier strategy needs {need} for the spectrum of a {}x{}x{} volume padded \
-                 to {}x{}x{} (the limit is {} MiB): use a smaller volume or another strategy",
-                dims[0],
-                dims[1],
-                dims[2],
-                sizes[0],
-                sizes[1],
-                sizes[2],
-                options.max_bytes >> 20
-            )));
+            let what = format!(
+                "spectrum of a {}x{}x{} volume padded to {}x{}x{}",
+                dims[0], dims[1], dims[2], sizes[0], sizes[1], sizes[2]
+            );
+            return Err(limited(Limitation::TooMuchMemory {
+                what,
+                bytes,
+                limit: options.max_bytes,
+            }));
         }
         let finite = with_voxels!(volume.data(), v => v.par_iter().all(|x| x.to_f32().is_finite()));
         if !finite {
-            return Err(unsupported(
-                "the fourier strategy needs finite voxel values: this volume has NaN or infinite voxels",
-            ));
+            return Err(limited(Limitation::NonFiniteVoxels));
         }
         let spectrum = Spectrum::build(volume, sizes, options.kernel_taps, cancel)?;
         Ok(FourierVolume { volume: volume.clone(), spectrum, options: options.clone() })
@@ -332,11 +297,10 @@ impl FourierVolume {
         cancel: Option<&AtomicBool>,
     ) -> Result<(Image, RenderStats), RenderError> {
         settings.validate()?;
-        check_settings(settings)?;
+        capability::check(StrategyKind::Fourier, settings, Some(camera))?;
         let (lines, stats) =
             self.line_integrals_cancellable(camera, Reconstruction::Trilinear, cancel)?;
-        let range = self.volume.value_range();
-        let lut = TransferLut::for_range(tf, range.min, range.max, self.volume.voxel_type(), 1.0);
+        let lut = FrameContext::new(&self.volume, camera, tf, settings, cancel).lut(1.0);
         let pixels: Vec<Vec4> = lines
             .pixels
             .par_iter()
@@ -360,12 +324,12 @@ impl FourierVolume {
         reconstruction: Reconstruction,
         cancel: Option<&AtomicBool>,
     ) -> Result<(LineIntegrals, RenderStats), RenderError> {
-        let grid = camera.parallel_grid().ok_or_else(|| {
-            unsupported(
-                "the fourier strategy needs parallel rays (the projection-slice theorem): use \
-                 --projection orthographic",
-            )
-        })?;
+        // The projection-slice theorem needs parallel rays.
+        let grid = camera.parallel_grid().ok_or(RenderError::Unsupported(Unsupported {
+            strategy: StrategyKind::Fourier,
+            option: Feature::Perspective,
+            with: None,
+        }))?;
         let plan = ViewPlan::new(&self.volume, camera, &grid, reconstruction, &self.options)?;
         let (spectrum, samples) = plan.slice(&self.spectrum, cancel)?;
         let projection = plan.inverse(spectrum, camera.width(), camera.height(), cancel)?;
@@ -424,21 +388,9 @@ impl FourierVolume {
     }
 }
 
-/// Renders `volume` with the fourier strategy: one [`FourierVolume`], one projection.
-pub(crate) fn render(
-    volume: &Volume,
-    camera: &Camera,
-    tf: &TransferFunction,
-    settings: &RenderSettings,
-    cancel: Option<&AtomicBool>,
-) -> Result<(Image, RenderStats), RenderError> {
-    check_settings(settings)?;
-    if camera.parallel_grid().is_none() {
-        return Err(unsupported(
-            "the fourier strategy needs parallel rays (the projection-slice theorem): use \
-             --projection orthographic",
-        ));
-    }
-    let fourier = FourierVolume::build(volume, &FourierOptions::default(), cancel)?;
-    fourier.project_cancellable(camera, tf, settings, cancel)
+/// Renders the frame with the fourier strategy: one [`FourierVolume`], one projection
+/// (settings checked by the caller).
+pub(crate) fn render(frame: &FrameContext<'_>) -> Result<(Image, RenderStats), RenderError> {
+    let fourier = FourierVolume::build(frame.volume, &FourierOptions::default(), frame.cancel)?;
+    fourier.project_cancellable(frame.camera, frame.transfer, frame.settings, frame.cancel)
 }

@@ -28,9 +28,9 @@ use rustfft::FftPlanner;
 use std::sync::atomic::AtomicBool;
 
 use super::spectrum::Spectrum;
-use super::{cancelled, kernel, unsupported, FourierOptions, Reconstruction, MAX_GRID_SIDE};
+use super::{cancelled, kernel, limited, FourierOptions, Reconstruction, MAX_GRID_SIDE};
 use crate::camera::{Camera, ParallelGrid};
-use crate::render::RenderError;
+use crate::render::{Limitation, RenderError};
 use crate::volume::Volume;
 
 /// The grid along one image axis.
@@ -132,7 +132,7 @@ impl ViewPlan {
         let b = DMat3::from_cols(grid.du, grid.dv, grid.dir);
         let (det_a, det_b) = (a.determinant().abs(), b.determinant().abs());
         if !(det_b.is_finite() && det_b > 1e-300) {
-            return Err(unsupported("the camera's pixel grid is degenerate"));
+            return Err(limited(Limitation::DegenerateView));
         }
         let pixel_from_voxel = b.inverse() * a;
         let cutoff = match reconstruction {
@@ -158,10 +158,7 @@ impl ViewPlan {
             // The bounds must lie ahead of the rays' origins, where the ray caster integrates.
             let depth = projector.project(geometry.world_from_voxel(inner)).expect("orthographic");
             if depth.z < -1e-9 * (1.0 + depth.z.abs()) {
-                return Err(unsupported(
-                    "the camera's rays start inside the volume: the fourier strategy integrates \
-                     whole lines",
-                ));
+                return Err(limited(Limitation::RaysStartInside));
             }
             for i in 0..2 {
                 lo[i] = lo[i].min(q[i]);
@@ -355,10 +352,7 @@ fn check_side(need: f64) -> Result<(), RenderError> {
     if need.is_finite() && need <= MAX_GRID_SIDE as f64 {
         return Ok(());
     }
-    Err(unsupported(format!(
-        "this view needs a {need:.0}-point projection grid (the limit is {MAX_GRID_SIDE}): zoom \
-         out, or use another strategy"
-    )))
+    Err(limited(Limitation::GridTooLarge { need, limit: MAX_GRID_SIDE }))
 }
 
 /// The smallest odd `n ≥ at_least` with prime factors 3, 5 and 7 only.

@@ -171,10 +171,10 @@ pub(crate) struct RunExtremum<'a> {
 impl<'a> RunExtremum<'a> {
     /// For `frame` when its settings, voxels and the CPU allow.
     pub(super) fn for_frame(frame: &Frame<'a>) -> Option<Self> {
-        let s = frame.settings;
         let v = frame.volume;
         let avx2 = Avx2::detect()?;
-        if !(s.ray_packets && s.filter == Filter::Trilinear && grid_fits(frame, 2)) {
+        let packets = frame.ray.ray_packets && frame.settings.filter == Filter::Trilinear;
+        if !(packets && grid_fits(frame, 2)) {
             return None;
         }
         let geometry = v.geometry();
@@ -268,17 +268,16 @@ fn grid_fits(frame: &Frame<'_>, least: usize) -> bool {
 /// Renders `frame` with ray packets when its settings, its voxels and the CPU allow;
 /// `None` leaves it to the scalar path.
 pub(super) fn try_render(frame: &Frame<'_>) -> Option<Rendered> {
-    let s = frame.settings;
+    let (s, ray) = (frame.settings, frame.ray);
     let avx2 = Avx2::detect()?;
     let least = if s.shading.is_some() { 4 } else { 2 };
-    let eligible = s.ray_packets
-        && s.mode == Mode::Dvr
-        && matches!(s.classification, Classification::PostClassified)
+    let eligible = ray.ray_packets
+        && s.mode == Mode::Dvr(Classification::PostClassified)
         && s.order == Order::FrontToBack
-        && s.traversal == Traversal::Uniform
+        && ray.traversal == Traversal::Uniform
         && s.filter == Filter::Trilinear
-        && !s.adaptive_step
-        && frame.tf.gradient_opacity().is_none()
+        && !ray.adaptive_step
+        && frame.context.transfer.gradient_opacity().is_none()
         && matches!(frame.volume.voxel_type(), VoxelType::U8 | VoxelType::U16)
         && grid_fits(frame, least);
     if !eligible {

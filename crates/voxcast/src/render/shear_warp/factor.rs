@@ -21,13 +21,13 @@
 use glam::{DMat3, DVec2, DVec3};
 
 use super::super::base_plane::principal_axis;
-use super::super::RenderError;
+use super::super::{Feature, RenderError, StrategyKind, Unsupported};
 use crate::camera::Camera;
 use crate::volume::Geometry;
 
-/// The refusal for a perspective camera.
-pub(crate) const PERSPECTIVE: &str =
-    "shear-warp here is orthographic; use --projection orthographic or --strategy raycast";
+/// The refusal for a perspective camera (the capability table's).
+const PERSPECTIVE: Unsupported =
+    Unsupported { strategy: StrategyKind::ShearWarp, option: Feature::Perspective, with: None };
 
 /// An orthographic view factored into a permutation, a shear of the slices and a 2D affine
 /// warp.
@@ -56,8 +56,7 @@ pub struct Factorization {
 impl Factorization {
     /// Factors the view of `camera` on the grid `geometry`. A perspective camera is refused.
     pub fn new(geometry: &Geometry, camera: &Camera) -> Result<Factorization, RenderError> {
-        let grid =
-            camera.parallel_grid().ok_or_else(|| RenderError::Unsupported(PERSPECTIVE.into()))?;
+        let grid = camera.parallel_grid().ok_or(RenderError::Unsupported(PERSPECTIVE))?;
         let l = geometry.voxel_from_world_linear();
         let corner = geometry.voxel_from_world(grid.corner);
         let (du, dv, d) = (l * grid.du, l * grid.dv, l * grid.dir);

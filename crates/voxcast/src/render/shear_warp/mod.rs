@@ -62,11 +62,15 @@ pub use factor::Factorization;
 pub use normal::NO_NORMAL;
 pub use rle::{ClassifiedVoxel, RunLengthVolume, Scanline};
 
-use glam::{DMat3, DVec3, Vec4};
+use glam::{DVec3, Vec4};
 use std::sync::atomic::AtomicBool;
 use std::sync::OnceLock;
 
-use super::{Classification, Mode, Order, RenderError, RenderSettings, RenderStats};
+use super::capability;
+use super::context::{gradient_matrix, min_gradient};
+use super::{
+    FrameContext, ModeKind, Order, RenderError, RenderSettings, RenderStats, StrategyKind,
+};
 use crate::camera::Camera;
 use crate::classify::lut::TransferLut;
 use crate::classify::TransferFunction;
@@ -87,46 +91,11 @@ pub struct ClassifiedVolume<'a> {
     /// the projected value (MIP).
     lut: TransferLut,
     /// DVR or MIP.
-    mode: Mode,
+    mode: ModeKind,
     /// MIP: the value at or below which the TF shows nothing.
     invisible_up_to: Option<f32>,
     normals: bool,
     encodings: [OnceLock<RunLengthVolume>; 3],
-}
-
-/// The refusal for the settings shear-warp cannot honour (camera aside).
-fn check_settings(settings: &RenderSettings) -> Result<(), RenderError> {
-    let refuse = |why: &str| Err(RenderError::Unsupported(why.into()));
-    if !matches!(settings.mode, Mode::Dvr | Mode::Mip) {
-        return Err(RenderError::Unsupported(format!(
-            "shear-warp renders --mode dvr and mip, not {}; use --strategy raycast",
-            settings.mode.name()
-        )));
-    }
-    // The projections take the TF's 1D lookup of the projected value whatever the
-    // classification, as the ray caster's do.
-    match (settings.mode, &settings.classification) {
-        (Mode::Dvr, Classification::PreIntegrated) => {
-            return refuse(
-                "shear-warp takes one sample per slice and classifies voxels through the 1D \
-                 transfer function; pre-integration needs --strategy raycast",
-            )
-        }
-        (Mode::Dvr, Classification::TwoD(_)) => {
-            return refuse(
-                "shear-warp classifies voxels through a 1D transfer function; a 2D transfer \
-                 function needs --strategy raycast",
-            )
-        }
-        _ => {}
-    }
-    if settings.jitter {
-        return refuse(
-            "shear-warp samples on the slices, so jitter does not apply; turn jitter off or use \
-             --strategy raycast",
-        );
-    }
-    Ok(())
 }
 
 /// For MIP: the largest value the TF is sure to show as nothing (every value at or below it
@@ -156,17 +125,17 @@ impl<'a> ClassifiedVolume<'a> {
         settings: &RenderSettings,
     ) -> Result<ClassifiedVolume<'a>, RenderError> {
         settings.validate_for(volume)?;
-        check_settings(settings)?;
+        capability::check(StrategyKind::ShearWarp, settings, None)?;
         let range = volume.value_range();
         let lut = TransferLut::for_range(tf, range.min, range.max, volume.voxel_type(), 1.0);
-        let mode = settings.mode;
+        let mode = settings.mode.kind();
         Ok(ClassifiedVolume {
             volume,
             tf: tf.clone(),
-            invisible_up_to: (mode == Mode::Mip).then(|| invisible_up_to(&lut, volume)),
+            invisible_up_to: (mode == ModeKind::Mip).then(|| invisible_up_to(&lut, volume)),
             lut,
             mode,
-            normals: mode == Mode::Dvr && settings.shading.is_some(),
+            normals: mode == ModeKind::Dvr && settings.shading.is_some(),
             encodings: Default::default(),
         })
     }
@@ -200,15 +169,13 @@ impl<'a> ClassifiedVolume<'a> {
             _ => [0, 1, 2],
         };
         let g = self.volume.geometry();
-        let d = DMat3::from_cols_array_2d(&g.direction()).transpose();
-        let width = self.volume.value_range().width();
-        let min_gradient = (((width * 1e-6) / g.min_spacing()) as f32).max(f32::MIN_POSITIVE);
+        let range = self.volume.value_range();
         with_voxels!(self.volume.data(), data => rle::Classifier {
             data,
             dims: g.dims(),
             spacing: g.spacing().map(|s| s as f32),
-            world_gradient: d.inverse().transpose().as_mat3(),
-            min_gradient,
+            world_gradient: gradient_matrix(g),
+            min_gradient: min_gradient(&range, g),
             lut: &self.lut,
             gradient_opacity: self.tf.gradient_opacity(),
             normals: self.normals,
@@ -253,22 +220,15 @@ impl<'a> ClassifiedVolume<'a> {
     }
 
     /// Refuses settings this classification cannot render.
-    fn check(&self, settings: &RenderSettings) -> Result<(), RenderError> {
+    fn check(&self, camera: &Camera, settings: &RenderSettings) -> Result<(), RenderError> {
         settings.validate_for(self.volume)?;
-        check_settings(settings)?;
-        if settings.mode != self.mode {
-            return Err(RenderError::Unsupported(format!(
-                "this volume was classified for {}; classify it again for {}",
-                self.mode.name(),
-                settings.mode.name()
-            )));
+        capability::check(StrategyKind::ShearWarp, settings, Some(camera))?;
+        let requested = settings.mode.kind();
+        if requested != self.mode {
+            return Err(RenderError::ClassifiedFor { classified: self.mode, requested });
         }
-        if self.mode == Mode::Dvr && settings.shading.is_some() && !self.normals {
-            return Err(RenderError::Unsupported(
-                "this classified volume has no normals; classify it with shading on to render \
-                 shaded frames"
-                    .into(),
-            ));
+        if self.mode == ModeKind::Dvr && settings.shading.is_some() && !self.normals {
+            return Err(RenderError::ClassifiedWithoutNormals);
         }
         Ok(())
     }
@@ -280,7 +240,7 @@ impl<'a> ClassifiedVolume<'a> {
         settings: &RenderSettings,
         cancel: Option<&AtomicBool>,
     ) -> Result<(Factorization, IntermediateImage, RenderStats), RenderError> {
-        self.check(settings)?;
+        self.check(camera, settings)?;
         let geometry = self.volume.geometry();
         let factorization = Factorization::new(geometry, camera)?;
         let keep = match &settings.clip.crop {
@@ -290,11 +250,11 @@ impl<'a> ClassifiedVolume<'a> {
         let planes: Vec<(DVec3, f64)> =
             settings.clip.planes.iter().map(|p| p.in_voxel_space(geometry)).collect();
         let encoding = self.encoding(factorization.principal_axis());
-        let back = self.mode == Mode::Dvr && settings.order == Order::BackToFront;
+        let back = self.mode == ModeKind::Dvr && settings.order == Order::BackToFront;
         let nearest = settings.filter == Filter::Nearest;
         let plan = Plan::new(&factorization, encoding, keep, &planes, nearest, back);
         let [width, height] = factorization.intermediate_size();
-        if self.mode == Mode::Mip {
+        if self.mode == ModeKind::Mip {
             // The maximum per pixel, then its colour and opacity through the TF.
             let ceiling = self.volume.value_range().max as f32;
             let (mut pixels, stats) =
@@ -307,17 +267,14 @@ impl<'a> ClassifiedVolume<'a> {
         }
         // The frame's tables: opacity corrected for the distance between slice samples,
         // shading for this light.
-        let range = self.volume.value_range();
-        let unit = self.tf.unit_distance().unwrap_or_else(|| geometry.min_spacing());
-        let exponent = factorization.sample_distance() / unit;
-        let voxel_type = self.volume.voxel_type();
-        let lut = TransferLut::for_range(&self.tf, range.min, range.max, voxel_type, exponent);
+        let context = FrameContext::new(self.volume, camera, &self.tf, settings, cancel);
+        let lut = context.lut(factorization.sample_distance());
         let light = (-factorization.direction()).as_vec3();
         let shade = settings.shading.map(|s| ShadeTable::new(&s, light));
         let threshold = settings.early_ray_termination;
         let threshold = if threshold >= 1.0 { f32::INFINITY } else { threshold };
         let frame =
-            FrameTables { plan: &plan, lut: &lut, shade: shade.as_ref(), threshold, cancel };
+            Compositing { plan: &plan, lut: &lut, shade: shade.as_ref(), threshold, cancel };
         let gradient_opacity = self.tf.gradient_opacity().is_some();
         let (pixels, stats) = frame.run(gradient_opacity, back)?;
         Ok((factorization, IntermediateImage { width, height, pixels }, stats))
@@ -325,7 +282,7 @@ impl<'a> ClassifiedVolume<'a> {
 }
 
 /// The per-frame inputs of the compositing loop.
-struct FrameTables<'f> {
+struct Compositing<'f> {
     plan: &'f Plan<'f>,
     lut: &'f TransferLut,
     shade: Option<&'f ShadeTable>,
@@ -335,7 +292,7 @@ struct FrameTables<'f> {
 
 type Composited = Result<(Vec<Vec4>, RenderStats), RenderError>;
 
-impl FrameTables<'_> {
+impl Compositing<'_> {
     /// The intermediate image, with the options matched once into the compositing loop.
     fn run(&self, gradient_opacity: bool, back: bool) -> Composited {
         match (self.shade.is_some(), gradient_opacity, back) {
@@ -369,15 +326,12 @@ pub struct IntermediateImage {
     pub pixels: Vec<Vec4>,
 }
 
-/// Classifies and renders one frame (the `--strategy shear-warp` entry point).
-pub(crate) fn render(
-    volume: &Volume,
-    camera: &Camera,
-    tf: &TransferFunction,
-    settings: &RenderSettings,
-    cancel: Option<&AtomicBool>,
-) -> Result<(Image, RenderStats), RenderError> {
-    // Refuse a perspective camera before any voxel is classified.
-    Factorization::new(volume.geometry(), camera)?;
-    ClassifiedVolume::classify(volume, tf, settings)?.render_cancellable(camera, settings, cancel)
+/// Classifies and renders one frame (the shear-warp strategy's entry point).
+pub(crate) fn render(frame: &FrameContext<'_>) -> Result<(Image, RenderStats), RenderError> {
+    let (camera, settings) = (frame.camera, frame.settings);
+    ClassifiedVolume::classify(frame.volume, frame.transfer, settings)?.render_cancellable(
+        camera,
+        settings,
+        frame.cancel,
+    )
 }

@@ -59,15 +59,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub use footprint::{FootprintTable, KERNEL_RADIUS, KERNEL_SIGMA};
 
 use super::integrate::{StartCompositor, WorldGradient};
-use super::slicing::{min_gradient, render_tiles, stack_axis, world_gradient, TileRect};
-use super::{Classification, Mode, Order, RenderError, RenderSettings, RenderStats, Traversal};
-use crate::camera::Camera;
+use super::slicing::{render_tiles, stack_axis, TileRect};
+use super::StrategyKind;
+use super::{FrameContext, Limitation, Order, RenderError, RenderSettings, RenderStats};
 use crate::classify::lut::{corrected_opacity, TransferLut};
 use crate::classify::TransferFunction;
 use crate::composite::{BackToFront, FrontToBack};
 use crate::image::Image;
-use crate::sample::Filter;
-use crate::volume::{Geometry, Volume, Voxel};
+use crate::volume::{Geometry, Voxel};
 use crate::with_voxels;
 use footprint::Ellipse;
 
@@ -79,60 +78,15 @@ const TILE: usize = 32;
 /// a ray crossing the sheet up to R·|e| ≤ R·√3 voxels away in the plane.
 const PAD: usize = 4;
 
-/// Renders `volume` by splatting.
-pub(crate) fn render(
-    volume: &Volume,
-    camera: &Camera,
-    tf: &TransferFunction,
-    settings: &RenderSettings,
-    cancel: Option<&AtomicBool>,
-) -> Result<(Image, RenderStats), RenderError> {
-    refuse(settings)?;
-    let splatter = Splatter::new(volume, camera, tf, settings, cancel)?;
-    let (pixels, stats) = with_voxels!(volume.data(), v => match settings.order {
+/// Renders the frame by splatting (settings checked by the caller).
+pub(crate) fn render(frame: &FrameContext<'_>) -> Result<(Image, RenderStats), RenderError> {
+    let splatter = Splatter::new(frame)?;
+    let (pixels, stats) = with_voxels!(frame.volume.data(), v => match frame.settings.order {
         Order::FrontToBack => splatter.run::<_, FrontToBack>(v, false),
         Order::BackToFront => splatter.run::<_, BackToFront>(v, true),
     })?;
+    let camera = frame.camera;
     Ok((Image::from_associated(camera.width(), camera.height(), pixels), stats))
-}
-
-/// Refuses what splatting does not do.
-fn refuse(settings: &RenderSettings) -> Result<(), RenderError> {
-    let unsupported = |what: String| Err(RenderError::Unsupported(format!("splat: {what}")));
-    if settings.mode != Mode::Dvr {
-        return unsupported(format!(
-            "mode {} is not supported (dvr only); use --strategy raycast, slice2d or slice3d",
-            settings.mode.name()
-        ));
-    }
-    match settings.classification {
-        Classification::PostClassified => {}
-        Classification::PreIntegrated => {
-            return unsupported("pre-integrated transfer functions are not supported".into())
-        }
-        Classification::TwoD(_) => {
-            return unsupported("2D transfer functions are not supported".into())
-        }
-    }
-    if settings.clip.crop.is_some() || !settings.clip.planes.is_empty() {
-        return unsupported("cropping and clip planes are not supported".into());
-    }
-    if settings.filter == Filter::Nearest {
-        return unsupported(
-            "--filter nearest is not supported (splatting reconstructs with its Gaussian kernel)"
-                .into(),
-        );
-    }
-    if settings.jitter {
-        return unsupported("jitter offsets ray samples; splatting has none".into());
-    }
-    if settings.traversal != Traversal::Uniform {
-        return unsupported(format!(
-            "--traversal {} applies to --strategy raycast only",
-            settings.traversal
-        ));
-    }
-    Ok(())
 }
 
 /// Perspective-only inputs.
@@ -180,15 +134,12 @@ struct Splatter<'a> {
 type Rendered = Result<(Vec<Vec4>, RenderStats), RenderError>;
 
 impl<'a> Splatter<'a> {
-    fn new(
-        volume: &'a Volume,
-        camera: &Camera,
-        tf: &'a TransferFunction,
-        settings: &'a RenderSettings,
-        cancel: Option<&'a AtomicBool>,
-    ) -> Result<Splatter<'a>, RenderError> {
-        let geometry = volume.geometry();
-        let degenerate = || RenderError::Unsupported("splat: degenerate view".into());
+    fn new(frame: &FrameContext<'a>) -> Result<Splatter<'a>, RenderError> {
+        let (camera, geometry) = (frame.camera, frame.geometry());
+        let degenerate = || RenderError::Limited {
+            strategy: StrategyKind::Splat,
+            why: Limitation::DegenerateView,
+        };
         let (axis, increasing) = stack_axis(geometry, camera);
         let (u, v) = match axis {
             0 => (1, 2),
@@ -225,16 +176,12 @@ impl<'a> Splatter<'a> {
             world_from_voxel: geometry.world_from_voxel_linear(),
         });
         let reference = 1.0 / forward[axis].abs();
-        let unit = tf.unit_distance().unwrap_or_else(|| geometry.min_spacing());
-        let range = volume.value_range();
-        let lut =
-            TransferLut::for_range(tf, range.min, range.max, volume.voxel_type(), reference / unit);
         Ok(Splatter {
-            settings,
-            tf,
-            cancel,
+            settings: frame.settings,
+            tf: frame.transfer,
+            cancel: frame.cancel,
             geometry,
-            lut,
+            lut: frame.lut(reference),
             table: FootprintTable::new(),
             size: [camera.width(), camera.height()],
             axes: [axis, u, v],
@@ -246,8 +193,8 @@ impl<'a> Splatter<'a> {
             eye,
             reference,
             light: (-camera.forward()).as_vec3(),
-            world_gradient: world_gradient(geometry),
-            min_gradient: min_gradient(volume),
+            world_gradient: frame.world_gradient,
+            min_gradient: frame.min_gradient,
         })
     }
 

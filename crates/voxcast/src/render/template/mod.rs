@@ -40,10 +40,11 @@ use rayon::prelude::*;
 use std::ops::Range;
 use std::sync::atomic::Ordering;
 
-use super::dda::check_traversal;
 use super::integrate::{Integrator, RayContext};
 use super::raycast::{Frame, Rendered, Traced};
-use super::{Connectivity, RenderError, RenderStats};
+use super::{
+    Connectivity, Feature, RenderError, RenderStats, StrategyKind, Traversal, Unsupported,
+};
 use crate::camera::Ray;
 use crate::sample::Sampler;
 use digital::RayTemplate;
@@ -129,11 +130,13 @@ impl Frame<'_> {
         connectivity: Connectivity,
         reverse: bool,
     ) -> Rendered {
-        check_traversal(self.settings)?;
         let Some(grid) = self.camera.parallel_grid() else {
-            return Err(RenderError::Unsupported(
-                "ray templates need an orthographic camera (use --traversal uniform or dda)".into(),
-            ));
+            // The capability table refuses this before the frame.
+            return Err(RenderError::Unsupported(Unsupported {
+                strategy: StrategyKind::RayCast,
+                option: Feature::Perspective,
+                with: Some(Feature::Traversal(Traversal::Template(connectivity))),
+            }));
         };
         let geometry = self.volume.geometry();
         let dims = geometry.dims();

@@ -1,0 +1,94 @@
+//! The value forms of scene fields that are not a library type: image sizes, coordinate
+//! lists, on/off. The same parsers serve the scene file's strings and the command line.
+
+use serde::{Deserialize, Serialize};
+
+/// An image size, written `WxH`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub struct Size(pub usize, pub usize);
+
+impl TryFrom<String> for Size {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        s.parse()
+    }
+}
+
+impl From<Size> for String {
+    fn from(s: Size) -> String {
+        s.to_string()
+    }
+}
+
+impl std::fmt::Display for Size {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}x{}", self.0, self.1)
+    }
+}
+
+impl std::str::FromStr for Size {
+    type Err = String;
+    /// `WxH` (or `WXH`), whole numbers.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("size '{s}' must be WxH");
+        let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+        let side = |v: &str| v.trim().parse::<usize>().map_err(|_| bad());
+        Ok(Size(side(w)?, side(h)?))
+    }
+}
+
+/// `N` comma-separated values of `T`; `what` words the error.
+fn list<T: std::str::FromStr, const N: usize>(s: &str, what: &str) -> Result<[T; N], String> {
+    let bad = || format!("'{s}' must be {what}");
+    let values: Vec<T> =
+        s.split(',').map(|x| x.trim().parse().map_err(|_| bad())).collect::<Result<_, _>>()?;
+    values.try_into().map_err(|_| bad())
+}
+
+/// `X,Y,Z`, whole numbers.
+pub fn usize3(s: &str) -> Result<[usize; 3], String> {
+    list(s, "three whole numbers X,Y,Z")
+}
+
+/// `a,b,c`.
+pub fn f64x3(s: &str) -> Result<[f64; 3], String> {
+    list(s, "three numbers a,b,c")
+}
+
+/// `a,b`.
+pub fn f64x2(s: &str) -> Result<[f64; 2], String> {
+    list(s, "two numbers a,b")
+}
+
+/// Six numbers.
+pub fn f64x6(s: &str) -> Result<[f64; 6], String> {
+    list(s, "six numbers")
+}
+
+/// `on|true|yes|1` or `off|false|no|0`.
+pub fn on_off(s: &str) -> Result<bool, String> {
+    match s {
+        "on" | "true" | "yes" | "1" => Ok(true),
+        "off" | "false" | "no" | "0" => Ok(false),
+        _ => Err(format!("'{s}' must be on or off")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_parse_and_bad_ones_say_what_they_must_be() {
+        assert_eq!("640x480".parse(), Ok(Size(640, 480)));
+        assert_eq!(Size(3, 4).to_string(), "3x4");
+        assert!("12".parse::<Size>().unwrap_err().contains("WxH"));
+        assert_eq!(usize3("1, 2,3"), Ok([1, 2, 3]));
+        assert!(usize3("1,2").unwrap_err().contains("three whole numbers"));
+        assert_eq!(f64x2("-0.5,1"), Ok([-0.5, 1.0]));
+        assert!(f64x6("1,2,3").is_err());
+        assert_eq!((on_off("on"), on_off("0")), (Ok(true), Ok(false)));
+        assert!(on_off("maybe").is_err());
+    }
+}
