@@ -7,9 +7,8 @@
 //!   the +z side looking down −z with +y up, then azimuth about view-up and elevation about
 //!   the camera's right axis; the default framing fits the bounding sphere.
 
-use glam::DVec3;
-use serde::{Deserialize, Serialize};
-use std::str::FromStr;
+use crate::choice::choice;
+use glam::{DMat4, DVec3, DVec4};
 use thiserror::Error;
 
 use crate::volume::Geometry;
@@ -50,8 +49,7 @@ pub enum CameraError {
 pub const MAX_PAN: f64 = 100.0;
 
 /// Orthographic or perspective.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Projection {
     /// Parallel rays.
     #[default]
@@ -60,56 +58,36 @@ pub enum Projection {
     Perspective,
 }
 
-impl FromStr for Projection {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "orthographic" | "ortho" | "parallel" => Ok(Projection::Orthographic),
-            "perspective" => Ok(Projection::Perspective),
-            other => {
-                Err(format!("unknown projection '{other}' (expected orthographic or perspective)"))
-            }
-        }
-    }
-}
+choice!(Projection, "projection", [
+    Projection::Orthographic => "orthographic" | "ortho" | "parallel",
+    Projection::Perspective => "perspective",
+]);
 
 /// An axis view: along a voxel axis, `+` in increasing index order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum AxisView {
     /// Along +i.
-    #[serde(rename = "x")]
     X,
     /// Along +j.
-    #[serde(rename = "y")]
     Y,
     /// Along +k.
-    #[serde(rename = "z")]
     Z,
     /// Along −i.
-    #[serde(rename = "-x")]
     NegX,
     /// Along −j.
-    #[serde(rename = "-y")]
     NegY,
     /// Along −k.
-    #[serde(rename = "-z")]
     NegZ,
 }
 
-impl FromStr for AxisView {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Ok(match s {
-            "x" | "+x" => AxisView::X,
-            "y" | "+y" => AxisView::Y,
-            "z" | "+z" => AxisView::Z,
-            "-x" => AxisView::NegX,
-            "-y" => AxisView::NegY,
-            "-z" => AxisView::NegZ,
-            other => return Err(format!("unknown view '{other}' (expected x, y, z, -x, -y, -z)")),
-        })
-    }
-}
+choice!(AxisView, "view", [
+    AxisView::X => "x" | "+x",
+    AxisView::Y => "y" | "+y",
+    AxisView::Z => "z" | "+z",
+    AxisView::NegX => "-x",
+    AxisView::NegY => "-y",
+    AxisView::NegZ => "-z",
+]);
 
 impl AxisView {
     /// The axis rays run along (0, 1, 2) and whether they run towards decreasing index.
@@ -313,6 +291,79 @@ impl Camera {
             out = [out[0].min(x), out[1].min(y), out[2].max(x), out[3].max(y)];
         }
         Some(out)
+    }
+
+    /// The camera's frame (world): unit `right` (along the image rows), unit `up` (towards
+    /// row 0) and unit `forward` (the direction of projection), right-handed with
+    /// `right × up = −forward`.
+    pub fn basis(&self) -> (DVec3, DVec3, DVec3) {
+        let (du, dv) = match &self.kind {
+            Kind::Parallel { du, dv, .. } | Kind::Pinhole { du, dv, .. } => (*du, *dv),
+        };
+        (du.normalize(), -dv.normalize(), self.forward())
+    }
+
+    /// Where the view matrix puts the camera: the eye of a perspective camera; for an
+    /// orthographic one, the start of the central ray (behind the volume).
+    pub fn position(&self) -> DVec3 {
+        match &self.kind {
+            Kind::Pinhole { eye, .. } => *eye,
+            Kind::Parallel { corner, du, dv, .. } => {
+                let (w, h) = ((self.width - 1) as f64, (self.height - 1) as f64);
+                *corner + 0.5 * w * *du + 0.5 * h * *dv
+            }
+        }
+    }
+
+    /// The view matrix: world to camera space (right-handed: x right, y up, looking down
+    /// −z from [`Camera::position`]).
+    pub fn view_matrix(&self) -> DMat4 {
+        let (right, up, forward) = self.basis();
+        // Rows: the camera axes x = right, y = up, z = −forward; then the translation.
+        let (x, y, z) = (right, up, -forward);
+        let eye = self.position();
+        DMat4::from_cols(
+            DVec4::new(x.x, y.x, z.x, 0.0),
+            DVec4::new(x.y, y.y, z.y, 0.0),
+            DVec4::new(x.z, y.z, z.z, 0.0),
+            DVec4::new(-x.dot(eye), -y.dot(eye), -z.dot(eye), 1.0),
+        )
+    }
+
+    /// The projection matrix from camera space to clip space, depth 0 at `near` and 1 at
+    /// `far` (wgpu's and Direct3D's convention): the camera's pixels tile normalised device
+    /// x and y in [−1, 1], pixel (x, y)'s centre at `x_ndc = (2x + 1)/W − 1` and
+    /// `y_ndc = 1 − (2y + 1)/H`, so that it agrees with [`Camera::ray`] and
+    /// [`Camera::projector`].
+    pub fn projection_matrix(&self, near: f64, far: f64) -> DMat4 {
+        let (du, dv) = match &self.kind {
+            Kind::Parallel { du, dv, .. } | Kind::Pinhole { du, dv, .. } => (*du, *dv),
+        };
+        let half_w = 0.5 * self.width as f64 * du.length();
+        let half_h = 0.5 * self.height as f64 * dv.length();
+        // Camera space looks down −z; clip depth z_c/w_c runs from 0 at near to 1 at far.
+        let depth = far / (near - far);
+        match &self.kind {
+            Kind::Parallel { .. } => DMat4::from_cols(
+                DVec4::new(1.0 / half_w, 0.0, 0.0, 0.0),
+                DVec4::new(0.0, 1.0 / half_h, 0.0, 0.0),
+                DVec4::new(0.0, 0.0, 1.0 / (near - far), 0.0),
+                DVec4::new(0.0, 0.0, near / (near - far), 1.0),
+            ),
+            Kind::Pinhole { eye, corner, .. } => {
+                // The image plane through the pixel centres lies `distance` ahead of the eye.
+                let centre = *corner
+                    + 0.5 * (self.width - 1) as f64 * du
+                    + 0.5 * (self.height - 1) as f64 * dv;
+                let distance = (centre - *eye).length();
+                DMat4::from_cols(
+                    DVec4::new(distance / half_w, 0.0, 0.0, 0.0),
+                    DVec4::new(0.0, distance / half_h, 0.0, 0.0),
+                    DVec4::new(0.0, 0.0, depth, -1.0),
+                    DVec4::new(0.0, 0.0, near * depth, 0.0),
+                )
+            }
+        }
     }
 
     /// The ray through the centre of pixel (x, y); row 0 is the top of the image.
@@ -539,6 +590,34 @@ mod tests {
             assert_eq!(cam.projection(), projection);
             assert_eq!(cam.parallel_grid().is_some(), projection == Projection::Orthographic);
         }
+    }
+
+    #[test]
+    fn view_and_projection_matrices_agree_with_the_rays() {
+        let g = Geometry::with_spacing([9, 7, 5], [1.0, 0.5, 2.0]).unwrap();
+        for projection in [Projection::Orthographic, Projection::Perspective] {
+            let o = Orbit { azimuth: 30.0, elevation: 20.0, projection, ..Orbit::default() };
+            let (w, h) = (40usize, 30usize);
+            let cam = Camera::orbit(&g, &o, w, h).unwrap();
+            let clip_from_world = cam.projection_matrix(0.1, 100.0) * cam.view_matrix();
+            for (x, y, t) in [(3usize, 4usize, 5.0), (20, 15, 12.5), (39, 0, 30.0)] {
+                let r = cam.ray(x, y);
+                let c = clip_from_world * (r.origin + t * r.dir).extend(1.0);
+                let (nx, ny) = (c.x / c.w, c.y / c.w);
+                let want_x = (2.0 * x as f64 + 1.0) / w as f64 - 1.0;
+                let want_y = 1.0 - (2.0 * y as f64 + 1.0) / h as f64;
+                assert!((nx - want_x).abs() < 1e-9 && (ny - want_y).abs() < 1e-9, "{nx} {ny}");
+                let z = c.z / c.w;
+                assert!((0.0..=1.0).contains(&z), "depth {z}");
+            }
+            let (right, up, forward) = cam.basis();
+            assert!((right.cross(up) + forward).length() < 1e-12);
+        }
+        let affine = g.world_from_voxel_affine();
+        let p = DVec3::new(1.5, 2.0, 3.25);
+        assert!((affine.transform_point3(p) - g.world_from_voxel(p)).length() < 1e-12);
+        let back = g.voxel_from_world_affine().transform_point3(affine.transform_point3(p));
+        assert!((back - p).length() < 1e-12);
     }
 
     #[test]

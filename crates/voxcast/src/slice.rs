@@ -23,7 +23,6 @@
 //! [`Slice::classify`] (a transfer function's colour with its opacity over the background).
 
 use glam::{DMat3, DVec3, Vec3, Vec4};
-use std::str::FromStr;
 use thiserror::Error;
 
 use crate::camera::MAX_IMAGE_SIDE;
@@ -37,7 +36,7 @@ use crate::{with_voxels, Image, Volume};
 const BOUNDS_TOLERANCE: f64 = 1e-6;
 
 /// A voxel axis.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SliceAxis {
     /// i.
     X,
@@ -62,17 +61,11 @@ impl SliceAxis {
     }
 }
 
-impl FromStr for SliceAxis {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "x" | "i" => Ok(SliceAxis::X),
-            "y" | "j" => Ok(SliceAxis::Y),
-            "z" | "k" => Ok(SliceAxis::Z),
-            other => Err(format!("unknown axis '{other}' (expected x, y or z)")),
-        }
-    }
-}
+crate::choice::choice!(SliceAxis, "axis", [
+    SliceAxis::X => "x" | "i",
+    SliceAxis::Y => "y" | "j",
+    SliceAxis::Z => "z" | "k",
+]);
 
 /// A cutting plane.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -171,9 +171,8 @@ fn every_refused_pair_is_refused_and_every_accepted_one_renders() {
             };
             // The order applies to DVR only: a projection's is immaterial, never refused.
             let used = !(feature == Feature::BackToFront && plain.mode.kind() != ModeKind::Dvr);
-            let first_refused = [implied, feature]
-                .into_iter()
-                .find(|&f| used && !expected_support(strategy, f));
+            let first_refused =
+                [implied, feature].into_iter().find(|&f| used && !expected_support(strategy, f));
             assert_eq!(
                 strategy.supports(feature),
                 expected_support(strategy, feature),

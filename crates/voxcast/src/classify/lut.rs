@@ -117,9 +117,18 @@ impl TransferLut {
     }
 
     /// `(lo, scale, top, entries)`: [`TransferLut::lookup`] reads entries ⌊x⌋ and ⌊x⌋ + 1
-    /// (clamped to the last) at `x = clamp((value − lo)·scale, 0, top)`.
-    pub(crate) fn layout(&self) -> (f32, f32, f32, &[Vec4]) {
+    /// (clamped to the last) at `x = clamp((value − lo)·scale, 0, top)` and blends them by
+    /// the fraction `x − ⌊x⌋`. The entries are straight colour (rgb) with the corrected
+    /// opacity (w); entry `e` holds the TF at `lo + e / scale`, and `top` is the last index
+    /// as f32. A renderer elsewhere (a GPU's shader) reproduces the lookup from these four.
+    pub fn layout(&self) -> (f32, f32, f32, &[Vec4]) {
         (self.lo, self.scale, self.top, &self.entries)
+    }
+
+    /// The entries: straight colour (rgb) and corrected opacity (w), at equal steps over
+    /// the value range ([`TransferLut::layout`] says where).
+    pub fn entries(&self) -> &[Vec4] {
+        &self.entries
     }
 
     /// Colour (rgb) and corrected opacity (w) at `value`.

@@ -10,6 +10,7 @@ use std::marker::PhantomData;
 use std::ops::ControlFlow;
 
 use super::iso::{crosses, refine, IsoSurface};
+use super::mode::MAX_ISOSURFACES;
 use super::skip::Block;
 use crate::classify::lut::TransferLut;
 use crate::classify::preintegrated::PreintegratedLut;
@@ -309,8 +310,9 @@ impl Integrator for FirstHit<'_> {
         let Some((a, fa)) = st.previous.replace((p, v)) else {
             return ControlFlow::Continue(());
         };
-        // Every surface crossed in this segment, nearest first.
-        let mut hits: [(f32, usize); 8] = [(0.0, 0); 8];
+        // Every surface crossed in this segment, nearest first (the mode holds at most
+        // MAX_ISOSURFACES surfaces, checked before the frame).
+        let mut hits = [(0.0f32, 0usize); MAX_ISOSURFACES];
         let mut n = 0;
         for (k, s) in self.surfaces.iter().enumerate() {
             if crosses(fa, v, s.value) && n < hits.len() {

@@ -204,8 +204,9 @@ impl Frame<'_> {
             let superblocks = grid.superblocks();
             let ordered =
                 Ordered { grid, superblocks: &superblocks, lanes: lanes.as_ref(), extreme };
-            return self
-                .march(|ray, jitter| self.trace_ordered(sampler, &p, ray, jitter, &ordered));
+            return self.march_with(|runs, ray, jitter| {
+                self.trace_ordered(sampler, &p, ray, jitter, &ordered, runs)
+            });
         }
         self.run(sampler, &p, false, skip.as_ref())
     }
@@ -223,6 +224,7 @@ impl Frame<'_> {
         ray: Ray,
         jitter: f64,
         ordered: &Ordered<'_>,
+        scratch: &mut OrderedRuns,
     ) -> Traced {
         let segment = self.space.clip_offset(&ray, jitter);
         let step = segment.map_or(Vec3::ZERO, |s| s.step);
@@ -234,18 +236,16 @@ impl Frame<'_> {
         let inverse = segment.step.abs().recip();
         // The runs of samples `from .. to` that certainly stay in one block of a grid:
         // (key, first, length, range).
-        let list = |runs: &mut Vec<(f32, u32, u32, [f32; 2])>,
-                    from: u32,
-                    to: u32,
-                    block: &dyn Fn(Vec3) -> ([f32; 2], u32)| {
-            let mut s = from;
-            while s < to {
-                let (range, inside) = block(at(s));
-                let run = inside.min(to - 1 - s) + 1;
-                runs.push((R::priority(range), s, run, range));
-                s += run;
-            }
-        };
+        let list =
+            |runs: &mut Vec<Run>, from: u32, to: u32, block: &dyn Fn(Vec3) -> ([f32; 2], u32)| {
+                let mut s = from;
+                while s < to {
+                    let (range, inside) = block(at(s));
+                    let run = inside.min(to - 1 - s) + 1;
+                    runs.push((R::priority(range), s, run, range));
+                    s += run;
+                }
+            };
         let coarse = |p: Vec3| {
             let (range, c) = ordered.superblocks.range(p);
             (range, ordered.superblocks.samples_inside_fast(p, segment.step, inverse, c))
@@ -256,7 +256,7 @@ impl Frame<'_> {
         };
         let mut traced = Traced::default();
         // Drops the runs that can no longer change the result and takes the best of the rest.
-        let best = |runs: &mut Vec<(f32, u32, u32, [f32; 2])>, state: &R, traced: &mut Traced| {
+        let best = |runs: &mut Vec<Run>, state: &R, traced: &mut Traced| {
             let mut best: Option<usize> = None;
             let mut i = 0;
             while i < runs.len() {
@@ -272,13 +272,13 @@ impl Frame<'_> {
             }
             best.map(|b| runs.swap_remove(b))
         };
-        let mut groups = Vec::with_capacity(16);
-        let mut runs = Vec::with_capacity(32);
-        list(&mut groups, 0, segment.count, &coarse);
-        while let Some((_, from, length, _)) = best(&mut groups, &state, &mut traced) {
+        let OrderedRuns { groups, runs } = scratch;
+        groups.clear();
+        list(groups, 0, segment.count, &coarse);
+        while let Some((_, from, length, _)) = best(groups, &state, &mut traced) {
             runs.clear();
-            list(&mut runs, from, from + length, &fine);
-            while let Some((_, first, length, _)) = best(&mut runs, &state, &mut traced) {
+            list(runs, from, from + length, &fine);
+            while let Some((_, first, length, _)) = best(runs, &state, &mut traced) {
                 traced.samples += u64::from(length);
                 // Order-free reducers never stop a ray early.
                 if let Some(lanes) = ordered.lanes {
@@ -414,16 +414,26 @@ impl Frame<'_> {
     /// Traces every pixel's ray with `trace` (given the ray and its jitter fraction), tile by
     /// tile in parallel.
     pub(super) fn march(&self, trace: impl Fn(Ray, f64) -> Traced + Sync) -> Rendered {
+        self.march_with(|_: &mut (), ray, jitter| trace(ray, jitter))
+    }
+
+    /// [`Frame::march`] with scratch space of type `W` made once per tile and lent to each
+    /// ray of it (no allocation per ray).
+    fn march_with<W: Default>(
+        &self,
+        trace: impl Fn(&mut W, Ray, f64) -> Traced + Sync,
+    ) -> Rendered {
         self.march_tiles(|x0, y0, x1, y1| {
             let mut out = Vec::with_capacity((x1 - x0) * (y1 - y0));
             let mut stats = RenderStats::default();
+            let mut scratch = W::default();
             for y in y0..y1 {
                 for x in x0..x1 {
                     if !self.lattice.selects(x, y) {
                         out.push(Vec4::ZERO);
                         continue;
                     }
-                    let traced = trace(self.camera.ray(x, y), self.jitter_at(x, y));
+                    let traced = trace(&mut scratch, self.camera.ray(x, y), self.jitter_at(x, y));
                     stats.add(&traced);
                     out.push(traced.pixel);
                 }
@@ -589,6 +599,19 @@ impl Frame<'_> {
         let value = hit.map(|t| sampler.value((o + t * dir).as_vec3()));
         show_value(self.lut, value, background)
     }
+}
+
+/// A run of samples that certainly stays in one block: (priority key, first sample,
+/// length, the block's value range).
+type Run = (f32, u32, u32, [f32; 2]);
+
+/// The ordered walk's lists of runs, kept per tile and reused ray after ray.
+#[derive(Default)]
+struct OrderedRuns {
+    /// Runs over superblocks.
+    groups: Vec<Run>,
+    /// Runs over the macrocells of one superblock.
+    runs: Vec<Run>,
 }
 
 /// What the ordered walk of MIP and MinIP needs besides the ray.

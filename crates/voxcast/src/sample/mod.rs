@@ -11,14 +11,11 @@
 //! axis of a single voxel the derivative is zero.
 
 use glam::{Vec3, Vec4};
-use serde::{Deserialize, Serialize};
-use std::str::FromStr;
 
 use crate::volume::{Geometry, Voxel};
 
 /// The reconstruction filter.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Filter {
     /// The value of the nearest voxel centre.
     Nearest,
@@ -27,16 +24,10 @@ pub enum Filter {
     Trilinear,
 }
 
-impl FromStr for Filter {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "nearest" => Ok(Filter::Nearest),
-            "trilinear" | "linear" => Ok(Filter::Trilinear),
-            other => Err(format!("unknown filter '{other}' (expected nearest or trilinear)")),
-        }
-    }
-}
+crate::choice::choice!(Filter, "filter", [
+    Filter::Nearest => "nearest",
+    Filter::Trilinear => "trilinear" | "linear",
+]);
 
 /// Value and gradient of a reconstructed field at voxel-space points.
 pub trait Sampler: Sync {

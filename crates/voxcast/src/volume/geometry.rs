@@ -113,6 +113,19 @@ impl Geometry {
         self.world_from_voxel_linear().inverse()
     }
 
+    /// The whole map from voxel to world as an affine transform (`origin + D·diag(s)·p`).
+    pub fn world_from_voxel_affine(&self) -> glam::DAffine3 {
+        glam::DAffine3::from_mat3_translation(
+            self.world_from_voxel_linear(),
+            DVec3::from(self.origin()),
+        )
+    }
+
+    /// The inverse of [`Geometry::world_from_voxel_affine`].
+    pub fn voxel_from_world_affine(&self) -> glam::DAffine3 {
+        self.world_from_voxel_affine().inverse()
+    }
+
     /// The eight world-space corners of the bounds (first voxel centre to last).
     pub fn world_corners(&self) -> [DVec3; 8] {
         let hi = self.dims.map(|n| (n - 1) as f64);

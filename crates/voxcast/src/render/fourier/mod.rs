@@ -42,18 +42,21 @@
 //! silhouette. [`Reconstruction::BandLimited`] is classic FVR's ideal sinc field (spectrum
 //! inside `|ω_a| ≤ ½`), available through [`FourierVolume::line_integrals`].
 //!
-//! **Accuracy** (the tests; grey values in [0, 1]): Gaussian line integrals within TODO
-//! relative RMS of the closed form; trilinear line integrals within TODO of a cell-by-cell
+//! **Accuracy** (measured by the tests, grey values in [0, 1]; `tests/strategy_fourier.rs`
+//! and the testkit's `strategy_fourier_data.rs` state the tolerances): Gaussian line
+//! integrals within 2.7e-5 (axis view) and 1.1e-5 (oblique) relative RMS of the closed form;
+//! trilinear line integrals within 5.5e-5 to 8.2e-5 relative RMS of a cell-by-cell
 //! quadrature (the residue is the spectrum's truncation at 1 cycle per voxel, largest for
-//! views a little off an axis); `average` images within RMSE TODO of ray casting at step
-//! 0.25 on Shepp–Logan and Marschner–Lobb 64³, and TODO on the tooth and headsq — there much
-//! of the difference is the ray caster's own Riemann sum.
+//! views a little off an axis); `average` images against ray casting at step 0.25 within
+//! RMSE 4.9e-4 (axis) and 1.6e-4 (oblique) on Shepp–Logan 64³, 3.4e-5 and 9.4e-4 on
+//! Marschner–Lobb 64³, and 1.3e-4 to 2.2e-4 on the tooth and headsq — there much of the
+//! difference is the ray caster's own Riemann sum.
 //!
-//! **Options.** Refused ([`RenderError::Unsupported`]): modes other than average, perspective
-//! cameras, shading, crop boxes and clip planes, the nearest filter, non-finite voxels, and a
-//! spectrum above [`FourierOptions::max_bytes`] (4 GiB by default, checked before
-//! allocating). Without samples along rays, the step, jitter, early ray termination, order,
-//! classification, traversal and empty-space skipping have nothing to act on. The
+//! **Options.** Refused by the capability table ([`RenderError::Unsupported`]): modes other
+//! than average, perspective cameras, shading, crop boxes and clip planes, the nearest
+//! filter and jitter; and ([`RenderError::Limited`]) non-finite voxels and a spectrum above
+//! [`FourierOptions::max_bytes`] (4 GiB by default, checked before allocating). Without
+//! samples along rays, the step and early ray termination have nothing to act on. The
 //! background and the transfer function are applied as ray casting's projections do.
 //! [`RenderStats`]: `rays` = pixels, `samples` = slice samples interpolated (W³ taps each).
 //!
