@@ -28,6 +28,7 @@ pub mod atomic;
 pub mod dicom;
 mod error;
 pub mod limits;
+pub mod mapped;
 pub mod mesh;
 pub mod metaimage;
 pub mod nifti;

@@ -97,6 +97,25 @@ pub fn layout_from_name(path: &Path) -> Option<([usize; 3], VoxelType)> {
 
 /// Reads a raw volume.
 pub fn read_raw(path: &Path, options: &RawOptions) -> Result<Volume, IoError> {
+    let (mut file, layout) = open_raw(path, options)?;
+    file.seek(SeekFrom::Start(options.header_bytes)).map_err(|e| IoError::os(path, e))?;
+    let mut bytes = vec![0u8; layout.data_bytes];
+    file.read_exact(&mut bytes).map_err(|e| IoError::os(path, e))?;
+    let data = decode(&bytes, layout.voxel_type, options.endian);
+    Ok(Volume::new(layout.geometry, data)?)
+}
+
+/// A raw file's layout, checked against its size.
+pub(crate) struct RawLayout {
+    pub geometry: Geometry,
+    pub voxel_type: VoxelType,
+    /// Bytes of voxels after the header.
+    pub data_bytes: usize,
+}
+
+/// Opens a raw file and checks that its size is the header plus the voxels its layout
+/// (from `options`, else from its name) asks for.
+pub(crate) fn open_raw(path: &Path, options: &RawOptions) -> Result<(File, RawLayout), IoError> {
     let from_name = layout_from_name(path);
     let dims = options
         .dims
@@ -109,7 +128,7 @@ pub fn read_raw(path: &Path, options: &RawOptions) -> Result<Volume, IoError> {
     let count = validate_dims(dims)?;
     let geometry = Geometry::with_spacing(dims, options.spacing.unwrap_or([1.0; 3]))?;
 
-    let mut file = File::open(path).map_err(|e| IoError::os(path, e))?;
+    let file = File::open(path).map_err(|e| IoError::os(path, e))?;
     let found = file.metadata().map_err(|e| IoError::os(path, e))?.len();
     let data_bytes = count.checked_mul(ty.size_bytes() as u64);
     let expected = data_bytes.and_then(|b| b.checked_add(options.header_bytes));
@@ -131,12 +150,14 @@ pub fn read_raw(path: &Path, options: &RawOptions) -> Result<Volume, IoError> {
             ),
         });
     }
-    let data_bytes = data_bytes.expect("checked above") as usize;
-    file.seek(SeekFrom::Start(options.header_bytes)).map_err(|e| IoError::os(path, e))?;
-    let mut bytes = vec![0u8; data_bytes];
-    file.read_exact(&mut bytes).map_err(|e| IoError::os(path, e))?;
-    let data = decode(&bytes, ty, options.endian);
-    Ok(Volume::new(geometry, data)?)
+    let data_bytes =
+        usize::try_from(data_bytes.expect("checked above")).map_err(|_| IoError::SizeMismatch {
+            path: path.into(),
+            expected: u64::MAX,
+            found,
+            what: "a volume larger than this machine addresses".into(),
+        })?;
+    Ok((file, RawLayout { geometry, voxel_type: ty, data_bytes }))
 }
 
 /// Writes `volume`'s voxels as a headerless little-endian raw file, whole or not at all.
@@ -158,14 +179,14 @@ pub fn decode(bytes: &[u8], ty: VoxelType, endian: Endian) -> VoxelData {
                         Endian::Big => <$t>::from_be_bytes(b),
                     }
                 })
-                .collect()
+                .collect::<Vec<$t>>()
         };
     }
     match ty {
-        VoxelType::U8 => VoxelData::U8(bytes.to_vec()),
-        VoxelType::U16 => VoxelData::U16(typed!(u16, 2)),
-        VoxelType::I16 => VoxelData::I16(typed!(i16, 2)),
-        VoxelType::F32 => VoxelData::F32(typed!(f32, 4)),
+        VoxelType::U8 => VoxelData::U8(bytes.to_vec().into()),
+        VoxelType::U16 => VoxelData::U16(typed!(u16, 2).into()),
+        VoxelType::I16 => VoxelData::I16(typed!(i16, 2).into()),
+        VoxelType::F32 => VoxelData::F32(typed!(f32, 4).into()),
     }
 }
 
@@ -185,8 +206,8 @@ mod tests {
     #[test]
     fn big_endian_decodes() {
         let d = decode(&[0x01, 0x02, 0xff, 0xfe], VoxelType::I16, Endian::Big);
-        assert_eq!(d, VoxelData::I16(vec![0x0102, -2]));
+        assert_eq!(d, VoxelData::I16(vec![0x0102, -2].into()));
         let d = decode(&[0x01, 0x02], VoxelType::U16, Endian::Little);
-        assert_eq!(d, VoxelData::U16(vec![0x0201]));
+        assert_eq!(d, VoxelData::U16(vec![0x0201].into()));
     }
 }

@@ -95,11 +95,13 @@ pub fn decode_scalars(bytes: &[u8], ty: ScalarType, endian: Endian) -> VoxelData
         }};
     }
     match ty {
-        ScalarType::U8 => VoxelData::U8(bytes.to_vec()),
-        ScalarType::U16 => VoxelData::U16(values!(u16).collect()),
-        ScalarType::I16 => VoxelData::I16(values!(i16).collect()),
-        ScalarType::F32 => VoxelData::F32(values!(f32).collect()),
-        ScalarType::F64 => VoxelData::F32(values!(f64).map(|v| v as f32).collect()),
+        ScalarType::U8 => VoxelData::U8(bytes.to_vec().into()),
+        ScalarType::U16 => VoxelData::U16(values!(u16).collect::<Vec<_>>().into()),
+        ScalarType::I16 => VoxelData::I16(values!(i16).collect::<Vec<_>>().into()),
+        ScalarType::F32 => VoxelData::F32(values!(f32).collect::<Vec<_>>().into()),
+        ScalarType::F64 => {
+            VoxelData::F32(values!(f64).map(|v| v as f32).collect::<Vec<_>>().into())
+        }
         ScalarType::I8 => narrow(|| values!(i8).map(i128::from), true),
         ScalarType::I32 => narrow(|| values!(i32).map(i128::from), true),
         ScalarType::U32 => narrow(|| values!(u32).map(i128::from), false),
@@ -114,17 +116,17 @@ fn narrow<I: Iterator<Item = i128>>(values: impl Fn() -> I, signed: bool) -> Vox
     let (lo, hi) = values().fold((i128::MAX, i128::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
     let fits = |min: i128, max: i128| lo >= min && hi <= max;
     if lo > hi || fits(0, u8::MAX as i128) {
-        return VoxelData::U8(values().map(|v| v as u8).collect());
+        return VoxelData::U8(values().map(|v| v as u8).collect::<Vec<_>>().into());
     }
     let i16_fits = fits(i16::MIN as i128, i16::MAX as i128);
     let u16_fits = fits(0, u16::MAX as i128);
     if i16_fits && (signed || !u16_fits) {
-        return VoxelData::I16(values().map(|v| v as i16).collect());
+        return VoxelData::I16(values().map(|v| v as i16).collect::<Vec<_>>().into());
     }
     if u16_fits {
-        return VoxelData::U16(values().map(|v| v as u16).collect());
+        return VoxelData::U16(values().map(|v| v as u16).collect::<Vec<_>>().into());
     }
-    VoxelData::F32(values().map(|v| v as f32).collect())
+    VoxelData::F32(values().map(|v| v as f32).collect::<Vec<_>>().into())
 }
 
 /// Parses whitespace-separated ASCII numbers as values of `ty` and returns them as bytes in
@@ -233,32 +235,32 @@ mod tests {
     #[test]
     fn native_types_are_kept() {
         let d = decode_scalars(&le(&[-5i16, 7], i16::to_be_bytes), ScalarType::I16, Endian::Big);
-        assert_eq!(d, VoxelData::I16(vec![-5, 7]));
+        assert_eq!(d, VoxelData::I16(vec![-5, 7].into()));
     }
 
     #[test]
     fn wide_integers_narrow_to_the_smallest_exact_type() {
         let d = decode_scalars(&le(&[0i32, 29], i32::to_le_bytes), ScalarType::I32, Endian::Little);
-        assert_eq!(d, VoxelData::U8(vec![0, 29]));
+        assert_eq!(d, VoxelData::U8(vec![0, 29].into()));
         let d = decode_scalars(
             &le(&[-1207i32, 3382], i32::to_le_bytes),
             ScalarType::I32,
             Endian::Little,
         );
-        assert_eq!(d, VoxelData::I16(vec![-1207, 3382]));
+        assert_eq!(d, VoxelData::I16(vec![-1207, 3382].into()));
         let d =
             decode_scalars(&le(&[0u32, 60000], u32::to_le_bytes), ScalarType::U32, Endian::Little);
-        assert_eq!(d, VoxelData::U16(vec![0, 60000]));
+        assert_eq!(d, VoxelData::U16(vec![0, 60000].into()));
         let d =
             decode_scalars(&le(&[0u32, 300], u32::to_le_bytes), ScalarType::U32, Endian::Little);
-        assert_eq!(d, VoxelData::U16(vec![0, 300]));
+        assert_eq!(d, VoxelData::U16(vec![0, 300].into()));
         let d =
             decode_scalars(&le(&[-1i64, 70000], i64::to_le_bytes), ScalarType::I64, Endian::Little);
-        assert_eq!(d, VoxelData::F32(vec![-1.0, 70000.0]));
+        assert_eq!(d, VoxelData::F32(vec![-1.0, 70000.0].into()));
         let d = decode_scalars(&[0xff, 0x01], ScalarType::I8, Endian::Little);
-        assert_eq!(d, VoxelData::I16(vec![-1, 1]));
+        assert_eq!(d, VoxelData::I16(vec![-1, 1].into()));
         let d = decode_scalars(&le(&[1.5f64], f64::to_le_bytes), ScalarType::F64, Endian::Little);
-        assert_eq!(d, VoxelData::F32(vec![1.5]));
+        assert_eq!(d, VoxelData::F32(vec![1.5].into()));
     }
 
     #[test]
@@ -266,7 +268,7 @@ mod tests {
         let b = parse_ascii(b" 1 2\n3.0\t-4 ", ScalarType::I16, 4).unwrap();
         assert_eq!(
             decode_scalars(&b, ScalarType::I16, Endian::Little),
-            VoxelData::I16(vec![1, 2, 3, -4])
+            VoxelData::I16(vec![1, 2, 3, -4].into())
         );
         assert!(matches!(
             parse_ascii(b"1 2", ScalarType::U8, 3),

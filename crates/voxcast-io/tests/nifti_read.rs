@@ -261,7 +261,7 @@ fn datatypes_byte_orders_versions_and_rescale() {
             std::fs::write(&p, &f).unwrap();
             assert_eq!(
                 read(&p).unwrap().volume.data(),
-                &VoxelData::U16(vec![0, 1, 40000, 65535]),
+                &VoxelData::U16(vec![0, 1, 40000, 65535].into()),
                 "v{version} big={big}"
             );
             // float64 becomes f32.
@@ -272,7 +272,7 @@ fn datatypes_byte_orders_versions_and_rescale() {
             std::fs::write(&p, &f).unwrap();
             assert_eq!(
                 read(&p).unwrap().volume.data(),
-                &VoxelData::F32(vec![0.5, -1.0, 2.0, 3.25])
+                &VoxelData::F32(vec![0.5, -1.0, 2.0, 3.25].into())
             );
             // int8 with an integral rescale (x * 2 - 1024) stays an integer type: i16.
             let mut f = header(version, big, dim, 256, 8, 2.0, -1024.0);
@@ -280,13 +280,16 @@ fn datatypes_byte_orders_versions_and_rescale() {
             std::fs::write(&p, &f).unwrap();
             assert_eq!(
                 read(&p).unwrap().volume.data(),
-                &VoxelData::I16(vec![-1024, -1022, -1026, -770])
+                &VoxelData::I16(vec![-1024, -1022, -1026, -770].into())
             );
             // uint8 with a fractional slope becomes f32.
             let mut f = header(version, big, dim, 2, 8, 0.5, 0.0);
             f.extend([0u8, 1, 2, 3]);
             std::fs::write(&p, &f).unwrap();
-            assert_eq!(read(&p).unwrap().volume.data(), &VoxelData::F32(vec![0.0, 0.5, 1.0, 1.5]));
+            assert_eq!(
+                read(&p).unwrap().volume.data(),
+                &VoxelData::F32(vec![0.0, 0.5, 1.0, 1.5].into())
+            );
         }
     }
     // Unsupported datatypes and a bitpix that contradicts the datatype are refused by field.
@@ -314,10 +317,10 @@ fn frames_of_a_4d_file() {
     f.extend([1u8, 2, 3, 4, 5, 6]);
     std::fs::write(&p, gzip(&f)).unwrap();
     let first = read(&p).unwrap();
-    assert_eq!(first.volume.data(), &VoxelData::U8(vec![1, 2]));
+    assert_eq!(first.volume.data(), &VoxelData::U8(vec![1, 2].into()));
     assert_eq!(first.warnings.len(), 1, "{:?}", first.warnings);
     let third = read_nifti(&p, &NiftiOptions { frame: 2 }, &Limits::default()).unwrap();
-    assert_eq!(third.volume.data(), &VoxelData::U8(vec![5, 6]));
+    assert_eq!(third.volume.data(), &VoxelData::U8(vec![5, 6].into()));
     let err =
         read_nifti(&p, &NiftiOptions { frame: 3 }, &Limits::default()).unwrap_err().to_string();
     assert!(err.contains("--frame") && err.contains("holds 3"), "{err}");
@@ -333,7 +336,7 @@ fn hdr_img_pairs() {
     std::fs::write(dir.join("p.hdr"), &h).unwrap();
     let img: Vec<u8> = [-5i16, 6, 7, -8].iter().flat_map(|v| v.to_be_bytes()).collect();
     std::fs::write(dir.join("p.img"), &img).unwrap();
-    let expect = VoxelData::I16(vec![-5, 6, 7, -8]);
+    let expect = VoxelData::I16(vec![-5, 6, 7, -8].into());
     assert_eq!(read(&dir.join("p.hdr")).unwrap().volume.data(), &expect);
     assert_eq!(read(&dir.join("p.img")).unwrap().volume.data(), &expect);
     std::fs::write(dir.join("p.img"), &img[..5]).unwrap();

@@ -43,7 +43,7 @@ fn multi_page_tiff_round_trips() {
     write_u16_stack(&p);
     let opened = read_tiff_stack(&p, Some([0.5, 0.5, 2.0]), &Limits::default()).unwrap();
     assert_eq!(opened.volume.dims(), [W as usize, H as usize, D as usize]);
-    assert_eq!(opened.volume.data(), &VoxelData::U16(expected_u16()));
+    assert_eq!(opened.volume.data(), &VoxelData::U16(expected_u16().into()));
     assert_eq!(opened.volume.geometry().spacing(), [0.5, 0.5, 2.0]);
     // Through open_volume with --spacing.
     let raw = RawOptions { spacing: Some([1.0, 2.0, 3.0]), ..Default::default() };
@@ -59,7 +59,7 @@ fn multi_page_tiff_round_trips() {
     drop(enc);
     assert_eq!(
         read_tiff_stack(&p8, None, &Limits::default()).unwrap().volume.data(),
-        &VoxelData::U8(vec![0, 200, 1, 201])
+        &VoxelData::U8(vec![0, 200, 1, 201].into())
     );
     let pi = dir.join("si16.tif");
     let mut enc = TiffEncoder::new(BufWriter::new(File::create(&pi).unwrap())).unwrap();
@@ -67,7 +67,7 @@ fn multi_page_tiff_round_trips() {
     drop(enc);
     assert_eq!(
         read_tiff_stack(&pi, None, &Limits::default()).unwrap().volume.data(),
-        &VoxelData::I16(vec![-1000, 3000])
+        &VoxelData::I16(vec![-1000, 3000].into())
     );
     let pf = dir.join("sf.tif");
     let mut enc = TiffEncoder::new(BufWriter::new(File::create(&pf).unwrap())).unwrap();
@@ -76,7 +76,7 @@ fn multi_page_tiff_round_trips() {
     drop(enc);
     assert_eq!(
         read_tiff_stack(&pf, None, &Limits::default()).unwrap().volume.data(),
-        &VoxelData::F32(vec![0.25, -7.5, 1.0, 2.0])
+        &VoxelData::F32(vec![0.25, -7.5, 1.0, 2.0].into())
     );
     // Pages of different sizes are refused.
     let pm = dir.join("mixed.tif");
@@ -103,7 +103,7 @@ fn truncated_tiffs_are_errors_not_panics() {
         std::fs::write(&cut_path, &bytes[..cut]).unwrap();
         if let Ok(o) = read_tiff_stack(&cut_path, None, &Limits::default()) {
             // A cut after the last page's data leaves whole pages only if it reads at all.
-            assert_eq!(o.volume.data(), &VoxelData::U16(expected_u16()), "cut at {cut}");
+            assert_eq!(o.volume.data(), &VoxelData::U16(expected_u16().into()), "cut at {cut}");
         }
     }
 }
@@ -143,7 +143,7 @@ fn png_slice_folders_sort_numerically() {
     std::fs::write(dir.join("notes.txt"), "ignored").unwrap();
     let opened = read_slice_folder(&dir, Some([1.0, 1.0, 2.5]), &Limits::default()).unwrap();
     assert_eq!(opened.volume.dims(), [W as usize, H as usize, 4]);
-    assert_eq!(opened.volume.data(), &VoxelData::U16(expected_u16()));
+    assert_eq!(opened.volume.data(), &VoxelData::U16(expected_u16().into()));
     assert_eq!(opened.volume.geometry().spacing(), [1.0, 1.0, 2.5]);
     // 1..11 with four files: the gaps are reported.
     assert_eq!(opened.warnings.len(), 1, "{:?}", opened.warnings);
@@ -164,7 +164,7 @@ fn png_slice_folders_sort_numerically() {
     );
     write_png(&dir.join("a1.png"), 2, 1, png::BitDepth::Eight, png::ColorType::Grayscale, &[1, 2]);
     let v = read_slice_folder(&dir, None, &Limits::default()).unwrap().volume;
-    assert_eq!(v.data(), &VoxelData::U8(vec![5, 9, 1, 2]));
+    assert_eq!(v.data(), &VoxelData::U8(vec![5, 9, 1, 2].into()));
     write_png(
         &dir.join("a2.png"),
         2,
@@ -199,7 +199,7 @@ fn tiff_slice_folders_and_truncated_pngs() {
         enc.write_image::<colortype::Gray8>(2, 2, &page).unwrap();
     }
     let v = read_slice_folder(&dir, None, &Limits::default()).unwrap().volume;
-    assert_eq!(v.data(), &VoxelData::U8(vec![0, 1, 2, 3, 10, 11, 12, 13, 20, 21, 22, 23]));
+    assert_eq!(v.data(), &VoxelData::U8(vec![0, 1, 2, 3, 10, 11, 12, 13, 20, 21, 22, 23].into()));
 
     let dir = scratch("png-trunc");
     let p = dir.join("s1.png");
@@ -215,7 +215,11 @@ fn tiff_slice_folders_and_truncated_pngs() {
     for cut in 0..bytes.len() {
         std::fs::write(&p, &bytes[..cut]).unwrap();
         if let Ok(o) = read_slice_folder(&dir, None, &Limits::default()) {
-            assert_eq!(o.volume.data(), &VoxelData::U8(vec![7; (W * H) as usize]), "cut at {cut}");
+            assert_eq!(
+                o.volume.data(),
+                &VoxelData::U8(vec![7; (W * H) as usize].into()),
+                "cut at {cut}"
+            );
         }
     }
 }

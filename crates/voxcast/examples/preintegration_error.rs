@@ -62,7 +62,7 @@ fn main() {
     match std::fs::read(&path) {
         Ok(bytes) => {
             let g = Geometry::new([103, 94, 161]).expect("dims");
-            let tooth = Volume::new(g, VoxelData::U8(bytes)).expect("tooth");
+            let tooth = Volume::new(g, VoxelData::U8(bytes.into())).expect("tooth");
             report("tooth, peak at 160 ± 4", &tooth, &peak(160.0, 4.0, 0.5));
         }
         Err(e) => println!("tooth skipped: {path}: {e}"),

@@ -400,7 +400,7 @@ mod tests {
     #[test]
     fn window_level_is_the_radiology_ramp() {
         let g = Geometry::new([3, 1, 1]).unwrap();
-        let v = Volume::new(g, crate::VoxelData::F32(vec![0.0, 50.0, 100.0])).unwrap();
+        let v = Volume::new(g, crate::VoxelData::F32(vec![0.0, 50.0, 100.0].into())).unwrap();
         let plane = SlicePlane::Axis { axis: SliceAxis::Z, index: 0 };
         let s = extract_slice(&v, &plane, &SliceOptions::default()).unwrap();
         let img = s.window_level(40.0, 40.0, Background::Transparent).unwrap();

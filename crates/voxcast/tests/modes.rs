@@ -348,7 +348,7 @@ fn crop_equals_the_sub_volume() {
 fn data_types_do_not_matter_to_slices() {
     let v = Volume::new(
         Geometry::new([2, 2, 2]).unwrap(),
-        VoxelData::I16(vec![-5, 5, 0, 0, 1, 2, 3, 4]),
+        VoxelData::I16(vec![-5, 5, 0, 0, 1, 2, 3, 4].into()),
     )
     .unwrap();
     let camera = Camera::axis_view(v.geometry(), AxisView::Z, None).unwrap();

@@ -25,7 +25,7 @@ fn random_u8(dims: [usize; 3], seed: u64) -> Volume {
         .collect();
     v[0] = 0;
     v[n - 1] = 255;
-    Volume::new(Geometry::new(dims).unwrap(), VoxelData::U8(v)).unwrap()
+    Volume::new(Geometry::new(dims).unwrap(), VoxelData::U8(v.into())).unwrap()
 }
 
 fn settings(mode: Mode, step: f64) -> RenderSettings {
@@ -60,7 +60,8 @@ fn homogeneous_slab_follows_beer_lambert() {
     let (alpha, color) = (0.2f32, [1.0f32, 0.5, 0.25]);
     let length = 10.0; // nz − 1 voxels of unit spacing
     let volume =
-        Volume::new(Geometry::new([3, 3, 11]).unwrap(), VoxelData::F32(vec![7.0; 99])).unwrap();
+        Volume::new(Geometry::new([3, 3, 11]).unwrap(), VoxelData::F32(vec![7.0; 99].into()))
+            .unwrap();
     let tf = TransferFunction::new(
         vec![ColorPoint { value: 0.0, rgb: color }],
         vec![OpacityPoint { value: 0.0, alpha }],
@@ -275,7 +276,8 @@ fn thread_count_does_not_change_a_bit() {
 #[test]
 fn no_shading_where_the_gradient_vanishes() {
     let volume =
-        Volume::new(Geometry::new([4, 4, 4]).unwrap(), VoxelData::U8(vec![200; 64])).unwrap();
+        Volume::new(Geometry::new([4, 4, 4]).unwrap(), VoxelData::U8(vec![200; 64].into()))
+            .unwrap();
     let tf = ramp_tf();
     let camera = Camera::orbit(volume.geometry(), &Orbit::default(), 8, 8).unwrap();
     let plain = render(&volume, &camera, &tf, &settings(Mode::default(), 0.5)).unwrap().0;
@@ -331,7 +333,7 @@ fn voxel_types_render_alike() {
         VoxelData::U8(v) => v.iter().map(|x| *x as u16).collect(),
         _ => unreachable!(),
     };
-    let u16v = Volume::new(u8v.geometry().clone(), VoxelData::U16(as_u16)).unwrap();
+    let u16v = Volume::new(u8v.geometry().clone(), VoxelData::U16(as_u16.into())).unwrap();
     let tf = ramp_tf();
     let camera =
         Camera::orbit(u8v.geometry(), &Orbit { azimuth: 20.0, ..Orbit::default() }, 16, 16)

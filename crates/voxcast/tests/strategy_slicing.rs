@@ -153,7 +153,7 @@ fn the_2d_stack_switches_with_the_view() {
 /// A homogeneous slab, thin along z, of constant colour C and opacity α per unit distance.
 fn slab() -> (Volume, TransferFunction) {
     let g = Geometry::new([41, 41, 9]).unwrap();
-    let volume = Volume::new(g, VoxelData::F32(vec![1.0; 41 * 41 * 9])).unwrap();
+    let volume = Volume::new(g, VoxelData::F32(vec![1.0; 41 * 41 * 9].into())).unwrap();
     let tf = TransferFunction::new(
         vec![ColorPoint { value: 0.0, rgb: [1.0, 0.5, 0.25] }],
         vec![OpacityPoint { value: 0.0, alpha: 0.05 }],

@@ -121,7 +121,7 @@ fn one_voxel_splats_its_opacity() {
 /// A homogeneous slab, thin along z.
 fn slab(alpha: f32) -> (Volume, TransferFunction) {
     let g = Geometry::new([41, 41, 9]).unwrap();
-    let volume = Volume::new(g, VoxelData::F32(vec![1.0; 41 * 41 * 9])).unwrap();
+    let volume = Volume::new(g, VoxelData::F32(vec![1.0; 41 * 41 * 9].into())).unwrap();
     (volume, constant_tf(alpha))
 }
 

@@ -414,7 +414,7 @@ mod tests {
         f.write_all(&[0xff, 0xfe, 0x01, 0x00]).unwrap();
         drop(f);
         let o = read_metaimage(&p, &Limits::default()).unwrap();
-        assert_eq!(o.volume.data(), &VoxelData::I16(vec![-2, 256]));
+        assert_eq!(o.volume.data(), &VoxelData::I16(vec![-2, 256].into()));
         let g = o.volume.geometry();
         assert_eq!(g.spacing(), [0.5, 2.0, 3.0]);
         assert_eq!(g.origin(), [1.0, 2.0, 3.0]);
@@ -434,16 +434,16 @@ mod tests {
         }
         std::fs::write(dir.join("p.mhd"), "NDims = 3\nDimSize = 2 1 2\nElementType = MET_UCHAR\nCompressedData = True\nElementDataFile = s%02d.z 0 1 1\n").unwrap();
         let o = read_metaimage(&dir.join("p.mhd"), &Limits::default()).unwrap();
-        assert_eq!(o.volume.data(), &VoxelData::U8(vec![0, 10, 1, 11]));
+        assert_eq!(o.volume.data(), &VoxelData::U8(vec![0, 10, 1, 11].into()));
         std::fs::write(dir.join("e.raw"), [7u8, 7, 1, 2]).unwrap();
         std::fs::write(dir.join("e.mhd"), "NDims = 2\nDimSize = 2 1\nElementType = MET_UCHAR\nHeaderSize = -1\nElementDataFile = e.raw\n").unwrap();
         let o = read_metaimage(&dir.join("e.mhd"), &Limits::default()).unwrap();
-        assert_eq!(o.volume.data(), &VoxelData::U8(vec![1, 2]));
+        assert_eq!(o.volume.data(), &VoxelData::U8(vec![1, 2].into()));
         std::fs::write(dir.join("t.mhd"), "NDims = 3\nDimSize = 1 1 2\nBinaryData = False\nElementType = MET_DOUBLE\nElementDataFile = LIST\nt0.txt\nt1.txt\n").unwrap();
         std::fs::write(dir.join("t0.txt"), "1.5").unwrap();
         std::fs::write(dir.join("t1.txt"), "-2.25\n").unwrap();
         let o = read_metaimage(&dir.join("t.mhd"), &Limits::default()).unwrap();
-        assert_eq!(o.volume.data(), &VoxelData::F32(vec![1.5, -2.25]));
+        assert_eq!(o.volume.data(), &VoxelData::F32(vec![1.5, -2.25].into()));
         std::fs::remove_dir_all(dir).unwrap();
     }
 

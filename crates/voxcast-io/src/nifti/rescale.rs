@@ -62,13 +62,13 @@ pub(crate) fn from_real<I: Iterator<Item = f64>>(values: impl Fn() -> I) -> Voxe
     }
     let fits = |min: f64, max: f64| integral && lo >= min && hi <= max;
     if fits(0.0, u8::MAX as f64) {
-        VoxelData::U8(values().map(|v| v as u8).collect())
+        VoxelData::U8(values().map(|v| v as u8).collect::<Vec<_>>().into())
     } else if fits(i16::MIN as f64, i16::MAX as f64) {
-        VoxelData::I16(values().map(|v| v as i16).collect())
+        VoxelData::I16(values().map(|v| v as i16).collect::<Vec<_>>().into())
     } else if fits(0.0, u16::MAX as f64) {
-        VoxelData::U16(values().map(|v| v as u16).collect())
+        VoxelData::U16(values().map(|v| v as u16).collect::<Vec<_>>().into())
     } else {
-        VoxelData::F32(values().map(|v| v as f32).collect())
+        VoxelData::F32(values().map(|v| v as f32).collect::<Vec<_>>().into())
     }
 }
 
@@ -80,14 +80,14 @@ mod tests {
     fn integral_results_stay_integers() {
         let b: Vec<u8> = [0u16, 2863].iter().flat_map(|v| v.to_le_bytes()).collect();
         let d = rescale_scalars(&b, ScalarType::U16, Endian::Little, 1.0, -1024.0);
-        assert_eq!(d, VoxelData::I16(vec![-1024, 1839]));
+        assert_eq!(d, VoxelData::I16(vec![-1024, 1839].into()));
         let d = rescale_scalars(&b, ScalarType::U16, Endian::Little, 0.5, 0.0);
-        assert_eq!(d, VoxelData::F32(vec![0.0, 1431.5]));
+        assert_eq!(d, VoxelData::F32(vec![0.0, 1431.5].into()));
         let d = rescale_scalars(&[1, 100], ScalarType::U8, Endian::Little, 2.0, 0.0);
-        assert_eq!(d, VoxelData::U8(vec![2, 200]));
+        assert_eq!(d, VoxelData::U8(vec![2, 200].into()));
         let d = rescale_scalars(&[1, 200], ScalarType::U8, Endian::Little, 1000.0, 0.0);
-        assert_eq!(d, VoxelData::F32(vec![1000.0, 200000.0]));
+        assert_eq!(d, VoxelData::F32(vec![1000.0, 200000.0].into()));
         let d = rescale_scalars(&[1, 60], ScalarType::U8, Endian::Little, 1000.0, 0.0);
-        assert_eq!(d, VoxelData::U16(vec![1000, 60000]));
+        assert_eq!(d, VoxelData::U16(vec![1000, 60000].into()));
     }
 }

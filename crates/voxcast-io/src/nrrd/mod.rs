@@ -316,7 +316,7 @@ mod tests {
         f.write_all(&[0, 1, 0, 2, 1, 0, 0xff, 0xff]).unwrap();
         drop(f);
         let o = read_nrrd(&p, &Limits::default()).unwrap();
-        assert_eq!(o.volume.data(), &VoxelData::U16(vec![1, 2, 256, 65535]));
+        assert_eq!(o.volume.data(), &VoxelData::U16(vec![1, 2, 256, 65535].into()));
         let g = o.volume.geometry();
         assert_eq!(g.spacing(), [2.0, 1.0, 3.0]);
         assert_eq!(g.direction(), [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]);
@@ -342,7 +342,7 @@ mod tests {
         )
         .unwrap();
         let o = read_nrrd(&dir.join("d.nhdr"), &Limits::default()).unwrap();
-        assert_eq!(o.volume.data(), &VoxelData::I16(vec![-5, 0, 7, 1000]));
+        assert_eq!(o.volume.data(), &VoxelData::I16(vec![-5, 0, 7, 1000].into()));
         assert_eq!(o.volume.geometry().spacing(), [0.5, 1.0, 2.0]);
         assert_eq!(o.volume.geometry().origin(), [10.0, 20.0, 30.0]);
         assert!(o.warnings.iter().any(|w| w.contains("first")), "{:?}", o.warnings);
@@ -360,7 +360,10 @@ mod tests {
         )
         .unwrap();
         let o = read_nrrd(&dir.join("l.nhdr"), &Limits::default()).unwrap();
-        assert_eq!(o.volume.data(), &VoxelData::F32(vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]));
+        assert_eq!(
+            o.volume.data(),
+            &VoxelData::F32(vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0].into())
+        );
         std::fs::write(dir.join("e.raw"), [9u8, 9, 9, 1, 2, 3, 4]).unwrap();
         std::fs::write(
             dir.join("e.nhdr"),
@@ -368,7 +371,7 @@ mod tests {
         )
         .unwrap();
         let o = read_nrrd(&dir.join("e.nhdr"), &Limits::default()).unwrap();
-        assert_eq!(o.volume.data(), &VoxelData::U8(vec![1, 2, 3, 4]));
+        assert_eq!(o.volume.data(), &VoxelData::U8(vec![1, 2, 3, 4].into()));
         assert_eq!(o.volume.dims(), [2, 2, 1]);
         std::fs::remove_dir_all(dir).unwrap();
     }

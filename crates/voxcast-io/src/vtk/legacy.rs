@@ -396,7 +396,7 @@ mod tests {
     fn ascii_with_field_and_aspect_ratio() {
         let p = write("a.vtk", b"# vtk DataFile Version 3.0\ntitle\nASCII\nDATASET STRUCTURED_POINTS\nFIELD FieldData 1\nTIME 1 1 double\n0.5\nDIMENSIONS 2 2 1\nASPECT_RATIO 2 3 -1\nORIGIN 1 2 3\nPOINT_DATA 4\nVECTORS v float\n0 0 0 1 1 1 2 2 2 3 3 3\nSCALARS s short 1\n-1 2 300 -4\n");
         let o = read_legacy(&p, &Limits::default()).unwrap();
-        assert_eq!(o.volume.data(), &VoxelData::I16(vec![-1, 2, 300, -4]));
+        assert_eq!(o.volume.data(), &VoxelData::I16(vec![-1, 2, 300, -4].into()));
         let g = o.volume.geometry();
         assert_eq!(g.spacing(), [2.0, 3.0, 1.0]);
         assert_eq!(g.direction()[2][2], -1.0);
@@ -411,7 +411,7 @@ mod tests {
         b.extend_from_slice(&(-2.0f32).to_be_bytes());
         let p = write("b.vtk", &b);
         let o = read_legacy(&p, &Limits::default()).unwrap();
-        assert_eq!(o.volume.data(), &VoxelData::F32(vec![1.5, -2.0]));
+        assert_eq!(o.volume.data(), &VoxelData::F32(vec![1.5, -2.0].into()));
         b.truncate(b.len() - 3);
         std::fs::write(&p, &b).unwrap();
         let e = read_legacy(&p, &Limits::default()).unwrap_err();

@@ -723,7 +723,7 @@ mod tests {
     fn ascii_binary_zlib_lz4_and_appended() {
         let values: [i16; 4] = [-3, 0, 7, 300];
         let raw: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        let expect = VoxelData::I16(values.to_vec());
+        let expect = VoxelData::I16(values.to_vec().into());
         // ascii, extent not starting at 0
         let p = write(
             "a.vti",
@@ -813,7 +813,7 @@ mod tests {
         let p = write("p.vti", xml.as_bytes());
         assert_eq!(
             read_vti(&p, &Limits::default()).unwrap().volume.data(),
-            &VoxelData::U8(vec![1, 2, 3, 4])
+            &VoxelData::U8(vec![1, 2, 3, 4].into())
         );
         let p = write("r.vti", b"<VTKFile type=\"RectilinearGrid\"></VTKFile>");
         assert!(matches!(read_vti(&p, &Limits::default()), Err(IoError::UnsupportedField { .. })));

@@ -284,7 +284,8 @@ mod tests {
 
     fn cube(values: [f32; 8]) -> Volume {
         // Corner c of the table is voxel (c & 1, c >> 1 & 1, c >> 2 & 1): the storage order.
-        Volume::new(Geometry::new([2, 2, 2]).unwrap(), VoxelData::F32(values.to_vec())).unwrap()
+        Volume::new(Geometry::new([2, 2, 2]).unwrap(), VoxelData::F32(values.to_vec().into()))
+            .unwrap()
     }
 
     #[test]
@@ -339,7 +340,8 @@ mod tests {
             (state >> 11) as f32 / (1u64 << 53) as f32 * 2.0 - 1.0
         };
         let noise: Vec<f32> = (0..12 * 12 * 12).map(|_| next()).collect();
-        let v = Volume::new(Geometry::new([12, 12, 12]).unwrap(), VoxelData::F32(noise)).unwrap();
+        let v = Volume::new(Geometry::new([12, 12, 12]).unwrap(), VoxelData::F32(noise.into()))
+            .unwrap();
         let data = match v.data() {
             VoxelData::F32(d) => d,
             _ => unreachable!(),

@@ -68,7 +68,7 @@ pub fn voxelize(mesh: &TriangleMesh, options: &VoxelizeOptions) -> Result<Volume
             coverage(mesh, &geometry, options.supersample)
         }
     };
-    Ok(Volume::new(geometry, VoxelData::F32(values)).expect("one value per voxel"))
+    Ok(Volume::new(geometry, VoxelData::F32(values.into())).expect("one value per voxel"))
 }
 
 /// The grid [`voxelize`] samples on.

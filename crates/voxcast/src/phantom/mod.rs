@@ -301,10 +301,10 @@ fn sample_rows(
     row: impl Fn(usize, usize, &mut [f64]) + Sync,
 ) -> VoxelData {
     match ty {
-        VoxelType::F32 => VoxelData::F32(fill(n, &row, |v| v as f32)),
-        VoxelType::U8 => VoxelData::U8(fill(n, &row, quantiser(range, u8::MAX.into()))),
-        VoxelType::U16 => VoxelData::U16(fill(n, &row, quantiser(range, u16::MAX.into()))),
-        VoxelType::I16 => VoxelData::I16(fill(n, &row, quantiser(range, i16::MAX.into()))),
+        VoxelType::F32 => VoxelData::F32(fill(n, &row, |v| v as f32).into()),
+        VoxelType::U8 => VoxelData::U8(fill(n, &row, quantiser(range, u8::MAX.into())).into()),
+        VoxelType::U16 => VoxelData::U16(fill(n, &row, quantiser(range, u16::MAX.into())).into()),
+        VoxelType::I16 => VoxelData::I16(fill(n, &row, quantiser(range, i16::MAX.into())).into()),
     }
 }
 

@@ -19,7 +19,8 @@ use crate::classify::lut::TransferLut;
 use crate::classify::preintegrated::PreintegratedLut;
 use crate::classify::tf2d::TransferLut2d;
 use crate::classify::TransferFunction;
-use crate::volume::{Geometry, ValueRange, Volume};
+use crate::volume::{Geometry, ValueRange, Volume, Voxel};
+use crate::with_voxels;
 
 /// One frame's inputs and what follows from them before any strategy-specific work.
 #[derive(Clone, Copy)]
@@ -167,10 +168,13 @@ pub(crate) fn min_gradient(range: &ValueRange, geometry: &Geometry) -> f32 {
 /// The largest central-difference gradient magnitude over the voxel centres (world units),
 /// for the gradient axis of a 2D TF that does not bound it.
 fn max_gradient_estimate(volume: &Volume) -> f64 {
-    let g = volume.geometry();
+    with_voxels!(volume.data(), v => max_gradient_of(v, volume.geometry()))
+}
+
+fn max_gradient_of<T: Voxel>(voxels: &[T], g: &Geometry) -> f64 {
     let [nx, ny, nz] = g.dims();
     let s = g.spacing();
-    let at = |i: usize, j: usize, k: usize| volume.value(i, j, k) as f64;
+    let at = |i: usize, j: usize, k: usize| voxels[g.index(i, j, k)].to_f32() as f64;
     let diff = |lo: f64, hi: f64, h: f64| (hi - lo) / h;
     (0..nz)
         .into_par_iter()

@@ -347,7 +347,7 @@ mod tests {
     #[test]
     fn gradient_is_zero_along_a_single_voxel_axis() {
         let g = Geometry::new([3, 1, 1]).unwrap();
-        let v = Volume::new(g, VoxelData::U8(vec![0, 10, 30])).unwrap();
+        let v = Volume::new(g, VoxelData::U8(vec![0, 10, 30].into())).unwrap();
         let data = match v.data() {
             VoxelData::U8(d) => d,
             _ => unreachable!(),

@@ -65,7 +65,7 @@ mod tests {
 
     fn cells() -> Volume {
         let g = Geometry::with_spacing([2, 2, 1], [2.0, 1.0, 1.0]).unwrap();
-        Volume::new(g, VoxelData::F32(vec![0.0, 4.0, 8.0, 12.0])).unwrap()
+        Volume::new(g, VoxelData::F32(vec![0.0, 4.0, 8.0, 12.0].into())).unwrap()
     }
 
     #[test]

@@ -288,7 +288,7 @@ mod tests {
         let g = Geometry::new([3, 3, 3]).unwrap();
         let mut voxels = vec![1.0f32; 27];
         voxels[13] = f32::NAN;
-        let v = Volume::new(g, VoxelData::F32(voxels)).unwrap();
+        let v = Volume::new(g, VoxelData::F32(voxels.into())).unwrap();
         assert_eq!(Macrocells::build(&v).ranges()[0], [f32::NEG_INFINITY, f32::INFINITY]);
         let fine = FineCells::build(&v);
         for level in 0..FINE_MARGINS.len() {

@@ -4,12 +4,14 @@ mod cells;
 mod geometry;
 mod macrocells;
 mod stats;
+mod storage;
 mod voxel;
 
 pub use cells::{corner_nodes, dual_grid};
 pub use geometry::{validate_dims, Geometry, MAX_VOXELS};
 pub use macrocells::{FineCells, Macrocells, FINE_CELL, FINE_MARGINS, MACROCELL, SUPERBLOCK};
 pub use stats::{Histogram, ValueRange};
+pub use storage::{VoxelBuffer, Voxels};
 pub use voxel::{Voxel, VoxelType};
 
 use std::sync::{Arc, OnceLock};
@@ -50,29 +52,44 @@ pub enum VolumeError {
     },
 }
 
-/// The voxels of a volume in their native type, x fastest, then y, then z.
+/// The voxels of a volume in their native type, x fastest, then y, then z, wherever they
+/// are kept ([`Voxels`]: a `Vec`, a memory map, a buffer owned by another runtime).
+/// `VoxelData::U8(vec.into())` makes one from a `Vec`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum VoxelData {
     /// Unsigned 8-bit voxels.
-    U8(Vec<u8>),
+    U8(Voxels<u8>),
     /// Unsigned 16-bit voxels.
-    U16(Vec<u16>),
+    U16(Voxels<u16>),
     /// Signed 16-bit voxels.
-    I16(Vec<i16>),
+    I16(Voxels<i16>),
     /// 32-bit float voxels.
-    F32(Vec<f32>),
+    F32(Voxels<f32>),
 }
 
-/// Calls `$body` with `$v` bound to the typed slice inside a [`VoxelData`]: the one place
-/// where the voxel type is matched, so that the code inside is monomorphised per type.
+/// Calls `$body` with `$v` bound to the typed slice (`&[T]`) inside a [`VoxelData`]: the one
+/// place where the voxel type is matched, so that the code inside is monomorphised per type
+/// and reads a plain slice, wherever the voxels are kept.
 #[macro_export]
 macro_rules! with_voxels {
     ($data:expr, $v:ident => $body:expr) => {
         match $data {
-            $crate::volume::VoxelData::U8($v) => $body,
-            $crate::volume::VoxelData::U16($v) => $body,
-            $crate::volume::VoxelData::I16($v) => $body,
-            $crate::volume::VoxelData::F32($v) => $body,
+            $crate::volume::VoxelData::U8(voxels) => {
+                let $v: &[u8] = voxels.as_slice();
+                $body
+            }
+            $crate::volume::VoxelData::U16(voxels) => {
+                let $v: &[u16] = voxels.as_slice();
+                $body
+            }
+            $crate::volume::VoxelData::I16(voxels) => {
+                let $v: &[i16] = voxels.as_slice();
+                $body
+            }
+            $crate::volume::VoxelData::F32(voxels) => {
+                let $v: &[f32] = voxels.as_slice();
+                $body
+            }
         }
     };
 }
@@ -102,10 +119,10 @@ impl VoxelData {
     /// Builds typed data of `ty` from `f32` values, rounding and saturating for integer types.
     pub fn from_f32(ty: VoxelType, values: impl Iterator<Item = f32>) -> VoxelData {
         match ty {
-            VoxelType::U8 => VoxelData::U8(values.map(u8::from_f32).collect()),
-            VoxelType::U16 => VoxelData::U16(values.map(u16::from_f32).collect()),
-            VoxelType::I16 => VoxelData::I16(values.map(i16::from_f32).collect()),
-            VoxelType::F32 => VoxelData::F32(values.collect()),
+            VoxelType::U8 => VoxelData::U8(values.map(u8::from_f32).collect::<Vec<_>>().into()),
+            VoxelType::U16 => VoxelData::U16(values.map(u16::from_f32).collect::<Vec<_>>().into()),
+            VoxelType::I16 => VoxelData::I16(values.map(i16::from_f32).collect::<Vec<_>>().into()),
+            VoxelType::F32 => VoxelData::F32(values.collect::<Vec<_>>().into()),
         }
     }
 }
@@ -228,14 +245,14 @@ mod tests {
     #[test]
     fn length_must_match_dims() {
         let g = Geometry::new([2, 2, 2]).unwrap();
-        let err = Volume::new(g, VoxelData::U8(vec![0; 7])).unwrap_err();
+        let err = Volume::new(g, VoxelData::U8(vec![0; 7].into())).unwrap_err();
         assert_eq!(err, VolumeError::LengthMismatch { dims: [2, 2, 2], expected: 8, found: 7 });
     }
 
     #[test]
     fn native_type_is_kept() {
         let g = Geometry::new([2, 1, 1]).unwrap();
-        let v = Volume::new(g, VoxelData::I16(vec![-1000, 3000])).unwrap();
+        let v = Volume::new(g, VoxelData::I16(vec![-1000, 3000].into())).unwrap();
         assert_eq!(v.voxel_type(), VoxelType::I16);
         assert_eq!(v.value_range().min, -1000.0);
         assert_eq!(v.value_range().max, 3000.0);
