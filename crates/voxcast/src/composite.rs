@@ -12,6 +12,8 @@
 use glam::{Vec3, Vec4};
 use std::ops::ControlFlow;
 
+use crate::volume::Span;
+
 /// What lies behind the volume.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Background {
@@ -193,7 +195,7 @@ pub trait Reducer {
     /// True when no value in `[min, max]` can change the result from here on (empty-space
     /// skipping). The default never skips.
     #[inline(always)]
-    fn can_skip(&self, range: [f32; 2]) -> bool {
+    fn can_skip(&self, range: Span) -> bool {
         let _ = range;
         false
     }
@@ -204,7 +206,7 @@ pub trait Reducer {
     /// For order-free reducers: blocks of a smaller key may change the result more and are
     /// visited first (MIP: the highest maximum first), so that the others can be skipped.
     #[inline(always)]
-    fn priority(range: [f32; 2]) -> f32 {
+    fn priority(range: Span) -> f32 {
         let _ = range;
         0.0
     }
@@ -258,13 +260,13 @@ impl Reducer for Maximum {
         (self.0 != f32::NEG_INFINITY).then_some(self.0)
     }
     #[inline(always)]
-    fn can_skip(&self, range: [f32; 2]) -> bool {
-        range[1] <= self.0
+    fn can_skip(&self, range: Span) -> bool {
+        range.max <= self.0
     }
     const EXTREME: Option<Extreme> = Some(Extreme::Max);
     #[inline(always)]
-    fn priority(range: [f32; 2]) -> f32 {
-        -range[1]
+    fn priority(range: Span) -> f32 {
+        -range.max
     }
 }
 
@@ -281,13 +283,13 @@ impl Reducer for Minimum {
         (self.0 != f32::INFINITY).then_some(self.0)
     }
     #[inline(always)]
-    fn can_skip(&self, range: [f32; 2]) -> bool {
-        range[0] >= self.0
+    fn can_skip(&self, range: Span) -> bool {
+        range.min >= self.0
     }
     const EXTREME: Option<Extreme> = Some(Extreme::Min);
     #[inline(always)]
-    fn priority(range: [f32; 2]) -> f32 {
-        range[0]
+    fn priority(range: Span) -> f32 {
+        range.min
     }
 }
 

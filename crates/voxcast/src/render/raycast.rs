@@ -27,7 +27,7 @@ use crate::composite::{
 };
 use crate::image::Image;
 use crate::sample::{Filter, Nearest, Sampler, Trilinear, VoxelGrid};
-use crate::volume::{Geometry, Macrocells, Volume, Voxel, MACROCELL};
+use crate::volume::{Geometry, Macrocells, Span, Volume, Voxel, MACROCELL};
 use crate::with_voxels;
 use std::sync::Arc;
 
@@ -175,7 +175,7 @@ impl Frame<'_> {
                     background: s.background,
                 };
                 let skip = self.pair_skip_grid(|r| {
-                    surfaces.iter().any(|s| r[0] <= s.value && s.value <= r[1])
+                    surfaces.iter().any(|s| r.min <= s.value && s.value <= r.max)
                 });
                 self.run(sampler, &hit, false, skip.as_ref())
             }
@@ -237,7 +237,7 @@ impl Frame<'_> {
         // The runs of samples `from .. to` that certainly stay in one block of a grid:
         // (key, first, length, range).
         let list =
-            |runs: &mut Vec<Run>, from: u32, to: u32, block: &dyn Fn(Vec3) -> ([f32; 2], u32)| {
+            |runs: &mut Vec<Run>, from: u32, to: u32, block: &dyn Fn(Vec3) -> (Span, u32)| {
                 let mut s = from;
                 while s < to {
                     let (range, inside) = block(at(s));
@@ -301,7 +301,7 @@ impl Frame<'_> {
     pub(super) fn skip_grid(
         &self,
         dilated: bool,
-        visible: impl Fn([f32; 2]) -> bool,
+        visible: impl Fn(Span) -> bool,
     ) -> Option<SkipGrid<'_>> {
         let cells = self.macrocells.as_deref()?;
         let dims = self.volume.dims();
@@ -316,7 +316,7 @@ impl Frame<'_> {
     fn adaptive<'g>(
         &self,
         grid: Option<SkipGrid<'g>>,
-        max_opacity: impl Fn([f32; 2]) -> f32,
+        max_opacity: impl Fn(Span) -> f32,
     ) -> Option<SkipGrid<'g>> {
         match grid {
             Some(g) if self.ray.adaptive_step => Some(g.with_strides(max_opacity)),
@@ -326,7 +326,7 @@ impl Frame<'_> {
 
     /// [`Frame::skip_grid`] for integrators of sample pairs: dilated ranges, and none when a
     /// step is longer than a block.
-    fn pair_skip_grid(&self, visible: impl Fn([f32; 2]) -> bool) -> Option<SkipGrid<'_>> {
+    fn pair_skip_grid(&self, visible: impl Fn(Span) -> bool) -> Option<SkipGrid<'_>> {
         if self.settings.step > MACROCELL as f64 {
             return None;
         }
@@ -342,17 +342,17 @@ impl Frame<'_> {
         match (classification, &self.tables.preintegrated, &self.tables.tf2d) {
             (Classification::PreIntegrated, Some(table), _) => {
                 // The slab table sees the TF between entries: widen the test by one entry.
-                let skip = self.pair_skip_grid(|r| lut.any_visible(r[0], r[1], 1));
+                let skip = self.pair_skip_grid(|r| lut.any_visible(r.min, r.max, 1));
                 self.with_order(sampler, PreIntegrate(table), skip)
             }
             (Classification::TwoD(_), _, Some(table)) => {
-                let skip = self.skip_grid(false, |r| table.any_visible(r[0], r[1], 0));
-                let skip = self.adaptive(skip, |r| table.max_opacity(r[0], r[1]));
+                let skip = self.skip_grid(false, |r| table.any_visible(r.min, r.max, 0));
+                let skip = self.adaptive(skip, |r| table.max_opacity(r.min, r.max));
                 self.with_order(sampler, Classify2d(table), skip)
             }
             _ => {
-                let skip = self.skip_grid(false, |r| lut.any_visible(r[0], r[1], 0));
-                let skip = self.adaptive(skip, |r| lut.max_opacity(r[0], r[1]));
+                let skip = self.skip_grid(false, |r| lut.any_visible(r.min, r.max, 0));
+                let skip = self.adaptive(skip, |r| lut.max_opacity(r.min, r.max));
                 self.with_order(sampler, PostClassify(self.lut), skip)
             }
         }
@@ -603,7 +603,7 @@ impl Frame<'_> {
 
 /// A run of samples that certainly stays in one block: (priority key, first sample,
 /// length, the block's value range).
-type Run = (f32, u32, u32, [f32; 2]);
+type Run = (f32, u32, u32, Span);
 
 /// The ordered walk's lists of runs, kept per tile and reused ray after ray.
 #[derive(Default)]

@@ -16,7 +16,7 @@
 
 use glam::Vec3;
 
-use crate::volume::{Macrocells, MACROCELL, SUPERBLOCK};
+use crate::volume::{Macrocells, Span, MACROCELL, SUPERBLOCK};
 
 /// What an integrator may know about a block when it decides whether to skip it.
 #[derive(Debug, Clone, Copy)]
@@ -25,7 +25,7 @@ pub(crate) struct Block {
     /// (over the dilated range for pair integrators).
     pub visible: bool,
     /// `[min, max]` of the values in the block.
-    pub range: [f32; 2],
+    pub range: Span,
     /// Adaptive sampling: take every `stride`-th sample in the block, each standing for
     /// `stride` steps (1: every sample).
     pub stride: u32,
@@ -55,7 +55,7 @@ impl<'a> SkipGrid<'a> {
         cells: &'a Macrocells,
         dims: [usize; 3],
         dilated: bool,
-        visible: impl Fn([f32; 2]) -> bool,
+        visible: impl Fn(Span) -> bool,
     ) -> Self {
         let ranges = if dilated { cells.dilated_ranges() } else { cells.ranges() };
         SkipGrid {
@@ -70,7 +70,7 @@ impl<'a> SkipGrid<'a> {
 
     /// Adaptive sampling: each block's stride from the largest opacity its values can have
     /// (2 at most [`ADAPTIVE_HALF`], 4 at most [`ADAPTIVE_QUARTER`]).
-    pub fn with_strides(mut self, max_opacity: impl Fn([f32; 2]) -> f32) -> Self {
+    pub fn with_strides(mut self, max_opacity: impl Fn(Span) -> f32) -> Self {
         let strides = self.cells.ranges().iter().map(|&r| {
             let a = max_opacity(r);
             if a <= ADAPTIVE_QUARTER {
@@ -120,7 +120,7 @@ impl<'a> SkipGrid<'a> {
 
     /// The range of the block the sample at `p` reads, and the block's coordinates.
     #[inline(always)]
-    pub fn range(&self, p: Vec3) -> ([f32; 2], [usize; 3]) {
+    pub fn range(&self, p: Vec3) -> (Span, [usize; 3]) {
         let (c, m) = self.block_of(p);
         (self.cells.ranges()[m], c)
     }
@@ -161,7 +161,7 @@ pub(crate) struct Superblocks<'a> {
     dims: [usize; 3],
     hi: [f32; 3],
     cell_hi: [usize; 3],
-    ranges: &'a [[f32; 2]],
+    ranges: &'a [Span],
 }
 
 impl Superblocks<'_> {
@@ -169,7 +169,7 @@ impl Superblocks<'_> {
 
     /// The range of the superblock whose cells hold the sample at `p`, and its coordinates.
     #[inline(always)]
-    pub fn range(&self, p: Vec3) -> ([f32; 2], [usize; 3]) {
+    pub fn range(&self, p: Vec3) -> (Span, [usize; 3]) {
         let axis = |a: usize| {
             let x = p[a].max(0.0).min(self.hi[a]);
             ((x as i32 as usize).min(self.cell_hi[a]) / Self::CELLS).min(self.dims[a] - 1)
@@ -225,17 +225,17 @@ mod tests {
         let g = Geometry::new([33, 33, 33]).unwrap();
         let v = Volume::from_fn(g, VoxelType::U8, |i, _, _| i as f32);
         let cells = v.macrocells();
-        let grid = SkipGrid::new(&cells, v.dims(), false, |r| r[1] > 20.0);
+        let grid = SkipGrid::new(&cells, v.dims(), false, |r| r.max > 20.0);
         assert!(grid.visible_share() > 0.0 && grid.visible_share() < 1.0);
         let p = Vec3::new(1.0, 3.0, 3.0);
         let (b, c) = grid.block(p);
-        assert_eq!((b.visible, b.range, c), (false, [0.0, 8.0], [0, 0, 0]));
+        assert_eq!((b.visible, b.range, c), (false, Span::new(0.0, 8.0), [0, 0, 0]));
         // Steps of 0.5 along x from 1: 13 more samples reach x = 7.5, still in block 0; the
         // next would be on the face x = 8, which belongs to block 1.
         assert_eq!(grid.samples_inside(p, Vec3::new(0.5, 0.0, 0.0), c), 13);
         assert_eq!(grid.samples_inside(p, Vec3::new(-0.5, 0.0, 0.0), c), 1);
         let (b, c) = grid.block(Vec3::new(8.0, 3.0, 3.0));
-        assert_eq!((b.range, c), ([8.0, 16.0], [1, 0, 0]));
+        assert_eq!((b.range, c), (Span::new(8.0, 16.0), [1, 0, 0]));
     }
 
     #[test]
@@ -258,7 +258,7 @@ mod tests {
             let (range, c) = blocks.range(p);
             let (fine, m) = grid.range(p);
             assert_eq!(m.map(|m| m / SUPERBLOCK), c, "at {p}");
-            assert!(range[0] <= fine[0] && fine[1] <= range[1], "at {p}");
+            assert!(range.min <= fine.min && fine.max <= range.max, "at {p}");
             let step = Vec3::new(0.37, -0.21, 0.13) * if n % 2 == 0 { 1.0 } else { -1.0 };
             let inside = blocks.samples_inside_fast(p, step, step.abs().recip(), c);
             for j in 1..=inside.min(200) {
@@ -271,12 +271,12 @@ mod tests {
         let [mx, my, mz] = cells.dims();
         for (s, range) in blocks.ranges.iter().enumerate() {
             let (a, b) = (s % 3, s / 3);
-            let mut union = [f32::INFINITY, f32::NEG_INFINITY];
+            let mut union = Span::EMPTY;
             for z in 0..mz {
                 for y in (b * SUPERBLOCK..(b + 1) * SUPERBLOCK).filter(|&y| y < my) {
                     for x in (a * SUPERBLOCK..(a + 1) * SUPERBLOCK).filter(|&x| x < mx) {
                         let r = cells.ranges()[cells.index(x, y, z)];
-                        union = [union[0].min(r[0]), union[1].max(r[1])];
+                        union = union.union(r);
                     }
                 }
             }

@@ -10,7 +10,7 @@
 
 use rayon::prelude::*;
 
-use super::{Volume, Voxel};
+use super::{Span, Volume, Voxel};
 use crate::with_voxels;
 
 /// Cells per macrocell side.
@@ -24,10 +24,10 @@ pub const SUPERBLOCK: usize = 4;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Macrocells {
     dims: [usize; 3],
-    ranges: Vec<[f32; 2]>,
-    dilated: Vec<[f32; 2]>,
+    ranges: Vec<Span>,
+    dilated: Vec<Span>,
     superblock_dims: [usize; 3],
-    superblocks: Vec<[f32; 2]>,
+    superblocks: Vec<Span>,
 }
 
 impl Macrocells {
@@ -46,7 +46,7 @@ impl Macrocells {
 
     /// `[min, max]` over each superblock: macrocells `SUPERBLOCK·s … SUPERBLOCK·s +
     /// SUPERBLOCK − 1` per axis (within the grid), x fastest.
-    pub fn superblock_ranges(&self) -> &[[f32; 2]] {
+    pub fn superblock_ranges(&self) -> &[Span] {
         &self.superblocks
     }
 
@@ -62,13 +62,13 @@ impl Macrocells {
     }
 
     /// `[min, max]` of the values in each macrocell, x fastest.
-    pub fn ranges(&self) -> &[[f32; 2]] {
+    pub fn ranges(&self) -> &[Span] {
         &self.ranges
     }
 
     /// `[min, max]` over each macrocell and its 26 neighbours: bounds the values on any
     /// segment that starts in the macrocell and is at most [`MACROCELL`] voxels long.
-    pub fn dilated_ranges(&self) -> &[[f32; 2]] {
+    pub fn dilated_ranges(&self) -> &[Span] {
         &self.dilated
     }
 }
@@ -89,7 +89,7 @@ pub const FINE_MARGINS: [usize; 3] = [1, 2, FINE_CELL];
 #[derive(Debug, Clone, PartialEq)]
 pub struct FineCells {
     dims: [usize; 3],
-    widened: [Vec<[f32; 2]>; FINE_MARGINS.len()],
+    widened: [Vec<Span>; FINE_MARGINS.len()],
 }
 
 impl FineCells {
@@ -112,7 +112,7 @@ impl FineCells {
     }
 
     /// `[min, max]` over each block widened by `FINE_MARGINS[level]` voxels, x fastest.
-    pub fn widened_ranges(&self, level: usize) -> &[[f32; 2]] {
+    pub fn widened_ranges(&self, level: usize) -> &[Span] {
         &self.widened[level]
     }
 }
@@ -131,13 +131,13 @@ fn widened_ranges<T: Voxel>(
     [mx, my, mz]: [usize; 3],
     size: usize,
     margin: usize,
-) -> Vec<[f32; 2]> {
-    const EMPTY: [f32; 2] = [f32::INFINITY, f32::NEG_INFINITY];
+) -> Vec<Span> {
+    const EMPTY: Span = Span::EMPTY;
     let span = |b: usize, axis: usize| {
         (b * size).saturating_sub(margin)..=((b + 1) * size + margin).min(n[axis] - 1)
     };
-    let union = |r: [f32; 2], s: [f32; 2]| [r[0].min(s[0]), r[1].max(s[1])];
-    let slabs: Vec<Vec<[f32; 2]>> = (0..mz)
+    let union = Span::union;
+    let slabs: Vec<Vec<Span>> = (0..mz)
         .into_par_iter()
         .map(|c| {
             // rows[a + mx·j]: voxel row j over block a's x span, through the slab's slices.
@@ -150,11 +150,7 @@ fn widened_ranges<T: Voxel>(
                         for x in &row[span(a, 0)] {
                             let x = x.to_f32();
                             // A NaN voxel: the block is never empty.
-                            *r = if x.is_nan() {
-                                [f32::NEG_INFINITY, f32::INFINITY]
-                            } else {
-                                union(*r, [x, x])
-                            };
+                            *r = if x.is_nan() { Span::ALL } else { union(*r, Span::new(x, x)) };
                         }
                     }
                 }
@@ -171,7 +167,7 @@ fn widened_ranges<T: Voxel>(
 }
 
 /// Blocks of `size`³ cells per axis, and the value range of each (x fastest).
-fn scan(volume: &Volume, size: usize) -> ([usize; 3], Vec<[f32; 2]>) {
+fn scan(volume: &Volume, size: usize) -> ([usize; 3], Vec<Span>) {
     let n = volume.dims();
     let dims = block_dims(n, size);
     (dims, with_voxels!(volume.data(), v => widened_ranges(v, n, dims, size, 0)))
@@ -179,29 +175,29 @@ fn scan(volume: &Volume, size: usize) -> ([usize; 3], Vec<[f32; 2]>) {
 
 /// The union of the ranges of each block of `size`³ blocks of a grid of `dims` blocks,
 /// and the coarse grid's dims.
-fn unite(ranges: &[[f32; 2]], dims: [usize; 3], size: usize) -> ([usize; 3], Vec<[f32; 2]>) {
+fn unite(ranges: &[Span], dims: [usize; 3], size: usize) -> ([usize; 3], Vec<Span>) {
     let coarse = dims.map(|n| n.div_ceil(size));
-    let mut out = vec![[f32::INFINITY, f32::NEG_INFINITY]; coarse.iter().product()];
+    let mut out = vec![Span::EMPTY; coarse.iter().product()];
     for (m, r) in ranges.iter().enumerate() {
         let (a, b, c) = (m % dims[0], (m / dims[0]) % dims[1], m / (dims[0] * dims[1]));
         let s = &mut out[a / size + coarse[0] * (b / size + coarse[1] * (c / size))];
-        *s = [s[0].min(r[0]), s[1].max(r[1])];
+        *s = s.union(*r);
     }
     (coarse, out)
 }
 
-fn dilate(ranges: &[[f32; 2]], [mx, my, mz]: [usize; 3]) -> Vec<[f32; 2]> {
+fn dilate(ranges: &[Span], [mx, my, mz]: [usize; 3]) -> Vec<Span> {
     let around = |m: usize, n: usize| m.saturating_sub(1)..=(m + 1).min(n - 1);
     (0..mx * my * mz)
         .into_par_iter()
         .map(|m| {
             let (a, b, c) = (m % mx, (m / mx) % my, m / (mx * my));
-            let mut out = [f32::INFINITY, f32::NEG_INFINITY];
+            let mut out = Span::EMPTY;
             for z in around(c, mz) {
                 for y in around(b, my) {
                     for x in around(a, mx) {
                         let r = ranges[x + mx * (y + my * z)];
-                        out = [out[0].min(r[0]), out[1].max(r[1])];
+                        out = out.union(r);
                     }
                 }
             }
@@ -223,11 +219,11 @@ mod tests {
         // 19 cells along x → 3 blocks; 8 along y → 1; a single voxel along z → 1.
         assert_eq!(m.dims(), [3, 1, 1]);
         // Block 0 holds voxels 0…8 along x (the shared face included), all of y.
-        assert_eq!(m.ranges()[0], [0.0, 88.0]);
-        assert_eq!(m.ranges()[1], [80.0, 168.0]);
-        assert_eq!(m.ranges()[2], [160.0, 198.0]);
-        assert_eq!(m.dilated_ranges()[0], [0.0, 168.0]);
-        assert_eq!(m.dilated_ranges()[1], [0.0, 198.0]);
+        assert_eq!(m.ranges()[0], Span::new(0.0, 88.0));
+        assert_eq!(m.ranges()[1], Span::new(80.0, 168.0));
+        assert_eq!(m.ranges()[2], Span::new(160.0, 198.0));
+        assert_eq!(m.dilated_ranges()[0], Span::new(0.0, 168.0));
+        assert_eq!(m.dilated_ranges()[1], Span::new(0.0, 198.0));
     }
 
     #[test]
@@ -239,14 +235,14 @@ mod tests {
         assert_eq!(f.dims(), [5, 2, 1]);
         assert_eq!(FINE_MARGINS, [1, 2, 4]);
         // Block (1, 0) holds voxels 4…8 along x and 0…4 along y; widened by 1: 3…9, 0…5.
-        assert_eq!(f.widened_ranges(0)[1], [30.0, 95.0]);
+        assert_eq!(f.widened_ranges(0)[1], Span::new(30.0, 95.0));
         // By 2: 2…10 and 0…6; by a block: 0…12 and 0…8.
-        assert_eq!(f.widened_ranges(1)[1], [20.0, 106.0]);
-        assert_eq!(f.widened_ranges(2)[1], [0.0, 128.0]);
+        assert_eq!(f.widened_ranges(1)[1], Span::new(20.0, 106.0));
+        assert_eq!(f.widened_ranges(2)[1], Span::new(0.0, 128.0));
         // Block (4, 1): voxels 16…19 and 4…8; widened by 1, 15…19 and 3…8; by a block,
         // 12…19 and 0…8.
-        assert_eq!(f.widened_ranges(0)[9], [153.0, 198.0]);
-        assert_eq!(f.widened_ranges(2)[9], [120.0, 198.0]);
+        assert_eq!(f.widened_ranges(0)[9], Span::new(153.0, 198.0));
+        assert_eq!(f.widened_ranges(2)[9], Span::new(120.0, 198.0));
     }
 
     #[test]
@@ -276,7 +272,7 @@ mod tests {
                             }
                         }
                         let got = f.widened_ranges(level)[a + mx * (b + my * c)];
-                        assert_eq!(got, [lo, hi], "margin {m}, block ({a}, {b}, {c})");
+                        assert_eq!(got, Span::new(lo, hi), "margin {m}, block ({a}, {b}, {c})");
                     }
                 }
             }
@@ -289,10 +285,10 @@ mod tests {
         let mut voxels = vec![1.0f32; 27];
         voxels[13] = f32::NAN;
         let v = Volume::new(g, VoxelData::F32(voxels.into())).unwrap();
-        assert_eq!(Macrocells::build(&v).ranges()[0], [f32::NEG_INFINITY, f32::INFINITY]);
+        assert_eq!(Macrocells::build(&v).ranges()[0], Span::new(f32::NEG_INFINITY, f32::INFINITY));
         let fine = FineCells::build(&v);
         for level in 0..FINE_MARGINS.len() {
-            assert_eq!(fine.widened_ranges(level)[0], [f32::NEG_INFINITY, f32::INFINITY]);
+            assert_eq!(fine.widened_ranges(level)[0], Span::new(f32::NEG_INFINITY, f32::INFINITY));
         }
     }
 }

@@ -10,7 +10,7 @@ mod voxel;
 pub use cells::{corner_nodes, dual_grid};
 pub use geometry::{validate_dims, Geometry, MAX_VOXELS};
 pub use macrocells::{FineCells, Macrocells, FINE_CELL, FINE_MARGINS, MACROCELL, SUPERBLOCK};
-pub use stats::{Histogram, ValueRange};
+pub use stats::{Histogram, Span, ValueRange};
 pub use storage::{VoxelBuffer, Voxels};
 pub use voxel::{Voxel, VoxelType};
 

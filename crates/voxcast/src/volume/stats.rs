@@ -3,6 +3,36 @@
 use super::Voxel;
 use serde::Serialize;
 
+/// The values a block of cells can take, `[min, max]` in the voxels' f32 values: what
+/// empty-space skipping judges a block by ([`super::Macrocells`]). [`Span::EMPTY`] holds
+/// nothing; a block that holds a NaN voxel spans everything ([`Span::ALL`]), so that it is
+/// never skipped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Span {
+    /// Smallest value.
+    pub min: f32,
+    /// Largest value.
+    pub max: f32,
+}
+
+impl Span {
+    /// No value: the start of a union.
+    pub const EMPTY: Span = Span { min: f32::INFINITY, max: f32::NEG_INFINITY };
+    /// Every value.
+    pub const ALL: Span = Span { min: f32::NEG_INFINITY, max: f32::INFINITY };
+
+    /// `[min, max]`.
+    pub const fn new(min: f32, max: f32) -> Span {
+        Span { min, max }
+    }
+
+    /// The smallest span holding both.
+    #[inline(always)]
+    pub fn union(self, other: Span) -> Span {
+        Span { min: self.min.min(other.min), max: self.max.max(other.max) }
+    }
+}
+
 /// The smallest and largest value of a volume, and its mean. NaN voxels are ignored.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ValueRange {

@@ -26,7 +26,7 @@ use crate::classify::lut::TransferLut;
 use crate::composite::{Compositor, Extreme, FrontToBack};
 use crate::sample::{Filter, Sampler, Trilinear, VoxelGrid};
 use crate::shade::BlinnPhong;
-use crate::volume::{FineCells, VoxelData, VoxelType, FINE_MARGINS};
+use crate::volume::{FineCells, Span, VoxelData, VoxelType, FINE_MARGINS};
 use crate::RenderStats;
 use rayon::prelude::*;
 
@@ -129,7 +129,7 @@ impl SkipLanes {
     fn new(
         grid: &super::skip::SkipGrid<'_>,
         fine: &FineCells,
-        visible: impl Fn([f32; 2]) -> bool + Sync,
+        visible: impl Fn(Span) -> bool + Sync,
     ) -> Self {
         let (blocks, dims, hi, cell_hi) = grid.lanes();
         let packet = std::array::from_fn(|level| {
@@ -310,7 +310,7 @@ fn render_typed<T: crate::volume::Voxel>(
     let border = |p: Vec3| sampler.axis_gradient(p);
     let lut = frame.lut;
     let settings = frame.settings;
-    let visible = |r: [f32; 2]| lut.any_visible(r[0], r[1], 0);
+    let visible = |r: Span| lut.any_visible(r.min, r.max, 0);
     let kernel = Kernel {
         avx2,
         voxels,
