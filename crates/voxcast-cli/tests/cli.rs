@@ -2,7 +2,8 @@
 //! real raw datasets of `../shared/data`.
 
 mod common;
-use common::{data_dir, decode_png, ok, refused, scratch, voxcast};
+use common::{ok, refused, voxcast};
+use voxcast_testkit::{data_dir, read_png, scratch};
 
 use std::path::Path;
 
@@ -18,7 +19,7 @@ fn renders_a_phantom_to_png() {
         "-o",
         out.to_str().unwrap(),
     ]));
-    let (info, pixels) = decode_png(&out);
+    let (info, pixels) = read_png(&out);
     assert_eq!((info.width, info.height), (40, 30));
     assert_eq!(info.color_type, png::ColorType::Rgb);
     assert!(pixels.iter().any(|p| *p > 0), "image is all black");
@@ -39,7 +40,7 @@ fn sixteen_bit_and_transparent_output() {
         "-o",
         o,
     ]));
-    let (info, _) = decode_png(&out);
+    let (info, _) = read_png(&out);
     assert_eq!(info.color_type, png::ColorType::Rgba);
     assert_eq!(info.bit_depth, png::BitDepth::Sixteen);
 }
@@ -65,7 +66,7 @@ fn mip_axis_view_of_a_raw_file_is_the_column_maximum() {
         "-o",
         out.to_str().unwrap(),
     ]));
-    let (info, pixels) = decode_png(&out);
+    let (info, pixels) = read_png(&out);
     assert_eq!((info.width as usize, info.height as usize), (nx, ny));
     for j in 0..ny {
         for i in 0..nx {
@@ -132,7 +133,7 @@ fn back_to_front_gives_the_same_image() {
     let base = ["render", "phantom:shepp-logan:40", "--size", "48x48", "--ert", "1"];
     ok(&voxcast(&[&base[..], &["-o", a.to_str().unwrap()]].concat()));
     ok(&voxcast(&[&base[..], &["--order", "back-to-front", "-o", b.to_str().unwrap()]].concat()));
-    let (pa, pb) = (decode_png(&a).1, decode_png(&b).1);
+    let (pa, pb) = (read_png(&a).1, read_png(&b).1);
     assert!(pa.iter().zip(&pb).all(|(x, y)| x.abs_diff(*y) <= 1));
 }
 
@@ -271,7 +272,7 @@ fn real_raw_datasets_render() {
         ]
         .concat();
         ok(&voxcast(&args));
-        let (_, pixels) = decode_png(&out);
+        let (_, pixels) = read_png(&out);
         assert!(pixels.iter().any(|x| *x > 0), "{file} rendered black");
     }
 }
@@ -290,7 +291,7 @@ fn every_mode_renders_and_compare_makes_a_sheet() {
         &["--crop", "2,20,0,31,4,31", "--clip-plane", "16,16,16,1,0,0"],
     ] {
         ok(&voxcast(&[&base[..], extra, &["-o", o]].concat()));
-        let (_, pixels) = decode_png(Path::new(o));
+        let (_, pixels) = read_png(Path::new(o));
         assert!(pixels.iter().any(|p| *p > 0), "{extra:?} rendered black");
     }
     let tf2d = dir.join("tf2d.json");
@@ -305,7 +306,7 @@ fn every_mode_renders_and_compare_makes_a_sheet() {
         "-o",
         sheet.to_str().unwrap(),
     ]));
-    let (info, _) = decode_png(&sheet);
+    let (info, _) = read_png(&sheet);
     assert_eq!((info.width, info.height), (120, 2 * (40 + 22)));
     // Every strategy on one sheet: six panels, each with a two-line label.
     let strategies = dir.join("strategies.png");
@@ -319,7 +320,7 @@ fn every_mode_renders_and_compare_makes_a_sheet() {
         strategies.to_str().unwrap(),
     ]);
     ok(&out);
-    let (info, pixels) = decode_png(&strategies);
+    let (info, pixels) = read_png(&strategies);
     assert_eq!((info.width, info.height), (120, 2 * (40 + 44)));
     assert!(pixels.iter().any(|p| *p > 0));
 }

@@ -3,7 +3,8 @@
 //! the same (info's JSON, which includes the value range, matches).
 
 mod common;
-use common::{data_dir, voxcast};
+use common::voxcast;
+use voxcast_testkit::{data_dir, scratch};
 
 fn info(path: &str) -> serde_json::Value {
     let out = voxcast(&["info", path, "--json"]);
@@ -30,8 +31,7 @@ fn same_geometry(a: &serde_json::Value, b: &serde_json::Value, what: &str) {
 #[test]
 fn datasets_convert_losslessly() {
     let Some(data) = data_dir() else { return };
-    let dir = std::env::temp_dir().join(format!("voxcast-convert-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("convert");
     let cases = [
         "headsq/quarter.nhdr",
         "nucleon/nucleon.nrrd",
@@ -77,8 +77,7 @@ fn datasets_convert_losslessly() {
 
 #[test]
 fn raw_output_and_bad_outputs() {
-    let dir = std::env::temp_dir().join(format!("voxcast-convert-raw-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("convert-raw");
     let raw = dir.join("p_16x16x16_i16.raw");
     let run = voxcast(&["convert", "phantom:shepp-logan:16:i16", raw.to_str().unwrap()]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));

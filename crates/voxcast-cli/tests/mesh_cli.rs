@@ -2,7 +2,8 @@
 //! of a mesh meshed back, and bad input as one-line errors with exit code 2.
 
 mod common;
-use common::{ok, refused, scratch, voxcast};
+use common::{ok, refused, voxcast};
+use voxcast_testkit::scratch;
 
 use std::path::Path;
 

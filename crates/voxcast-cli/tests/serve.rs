@@ -7,6 +7,7 @@ use std::path::Path;
 use std::process::Command;
 
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use voxcast_testkit::{decode_png, scratch};
 use voxcast_web::{Server, ServerConfig};
 
 /// POSTs JSON on a fresh connection; returns the status and the body.
@@ -27,11 +28,9 @@ async fn post(addr: std::net::SocketAddr, path: &str, body: &Value) -> (u16, Vec
 }
 
 fn rgb(png_bytes: &[u8]) -> (Vec<u8>, u32, u32) {
-    let mut reader = png::Decoder::new(std::io::Cursor::new(png_bytes)).read_info().expect("PNG");
-    let mut buf = vec![0; reader.output_buffer_size().expect("size")];
-    let info = reader.next_frame(&mut buf).expect("frame");
+    let (info, buf) = decode_png(png_bytes);
     let channels = info.color_type.samples();
-    let rgb = buf[..info.buffer_size()].chunks(channels).flat_map(|p| p[..3].to_vec()).collect();
+    let rgb = buf.chunks(channels).flat_map(|p| p[..3].to_vec()).collect();
     (rgb, info.width, info.height)
 }
 
@@ -54,8 +53,7 @@ async fn the_exported_scene_renders_in_the_cli_as_in_the_viewer() {
     let server = Server::bind(config).await.expect("server");
     let addr = server.local_addr().expect("addr");
     tokio::spawn(server.run());
-    let dir = std::env::temp_dir().join(format!("voxcast-serve-scene-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("dir");
+    let dir = scratch("serve-scene");
     let range = voxcast_io::open_volume(INPUT, &Default::default()).expect("volume").value_range();
     let at = |f: f64| range.min + f * (range.max - range.min);
     let tf = json!({"color": [[0, 0.1, 0.2, 0.9], [0.5, 1, 0.6, 0.2], [1, 1, 1, 1]],
@@ -128,8 +126,7 @@ async fn the_viewer_export_and_save_scene_are_one_scene() {
     let server = Server::bind(config).await.expect("server");
     let addr = server.local_addr().expect("addr");
     tokio::spawn(server.run());
-    let dir = std::env::temp_dir().join(format!("voxcast-serve-save-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("dir");
+    let dir = scratch("serve-save");
     let tf = json!({"color": [[0, 0.2, 0.3, 0.9], [1, 1, 0.9, 0.6]],
                     "opacity": [[0, 0], [0.3, 0.05], [1, 0.4]]});
     for scene in [

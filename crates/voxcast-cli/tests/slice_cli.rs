@@ -2,7 +2,8 @@
 //! and TF colouring, and bad planes are one-line errors with exit code 2.
 
 mod common;
-use common::{decode_png, ok, refused, scratch, voxcast};
+use common::{ok, refused, voxcast};
+use voxcast_testkit::{read_png, scratch};
 
 use std::path::{Path, PathBuf};
 
@@ -37,7 +38,7 @@ fn an_axis_slice_with_the_full_window_is_the_voxel_plane() {
         out.to_str().unwrap(),
     ];
     ok(&voxcast(&args));
-    let (info, pixels) = decode_png(&out);
+    let (info, pixels) = read_png(&out);
     assert_eq!((info.width, info.height, info.color_type), (5, 4, png::ColorType::Rgb));
     let grey: Vec<u8> = pixels.chunks(3).map(|p| p[0]).collect();
     assert_eq!(grey, data[40..60].to_vec());
@@ -57,7 +58,7 @@ fn an_axis_slice_with_the_full_window_is_the_voxel_plane() {
         out.to_str().unwrap(),
     ];
     ok(&voxcast(&args));
-    let (info, pixels) = decode_png(&out);
+    let (info, pixels) = read_png(&out);
     assert_eq!((info.width, info.height, info.color_type), (4, 3, png::ColorType::Rgba));
     let expect: Vec<u8> =
         (0..3).flat_map(|k| (0..4).map(move |j| 1 + 5 * j + 20 * k)).map(|i| data[i]).collect();
@@ -83,7 +84,7 @@ fn oblique_slices_and_transfer_functions() {
         "-o",
         o,
     ]));
-    let (info, pixels) = decode_png(&out);
+    let (info, pixels) = read_png(&out);
     assert_eq!((info.width, info.height), (40, 30));
     // Transparent outside the volume (the corners of the image), something inside.
     assert_eq!(pixels[3], 0);
@@ -100,7 +101,7 @@ fn oblique_slices_and_transfer_functions() {
         "-o",
         o,
     ]));
-    let (info, _) = decode_png(&out);
+    let (info, _) = read_png(&out);
     assert_eq!((info.width, info.height), (31, 31));
 }
 

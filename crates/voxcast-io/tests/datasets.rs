@@ -4,8 +4,9 @@
 
 mod common;
 
-use common::{data_dir, reference, stats, DATASETS};
+use common::{reference, stats, DATASETS};
 use voxcast_io::{open, Limits, RawOptions};
+use voxcast_testkit::data_dir;
 
 #[test]
 fn datasets_match_the_reference_decode() {

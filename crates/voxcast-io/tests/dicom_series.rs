@@ -12,6 +12,7 @@ use common::*;
 use voxcast::volume::VoxelType;
 use voxcast_io::dicom::{list_series, read_dicom_series, DicomOptions};
 use voxcast_io::{AnatomicalSpace, IoError, Limits, Opened};
+use voxcast_testkit::{data_dir, scratch};
 
 fn read(dir: &Path) -> Result<Opened, IoError> {
     read_dicom_series(&[dir.to_path_buf()], &DicomOptions::default(), &Limits::default())

@@ -2,13 +2,11 @@
 //! small configured limit, short data says how many bytes were expected and found, and bad
 //! files give one-line errors naming the file and the field.
 
-mod common;
-
 use std::io::Write;
 use std::time::Instant;
 
-use common::scratch;
 use voxcast_io::{open, IoError, Limits, RawOptions};
+use voxcast_testkit::scratch;
 
 /// 1 GiB of zeros, gzip-compressed as one stream, written in 1 MiB pieces (about 1 MiB).
 fn gzip_bomb() -> Vec<u8> {

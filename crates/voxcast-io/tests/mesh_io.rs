@@ -2,20 +2,14 @@
 //! counts that the file cannot hold refused before allocating, and marching cubes on the
 //! tooth closed at several iso values.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use voxcast::mesh::{marching_cubes, Boundary, IsoOptions, TriangleMesh};
 use voxcast::phantom::Phantom;
 use voxcast::volume::VoxelType;
 use voxcast_io::mesh::{obj, ply, read_mesh, stl, write_mesh, MeshFormat};
 use voxcast_io::{IoError, Limits, RawOptions};
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("voxcast-mesh-io-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use voxcast_testkit::{data_dir, scratch};
 
 fn sphere_mesh() -> TriangleMesh {
     let v = Phantom::Sphere.generate(16, VoxelType::F32).unwrap();
@@ -167,19 +161,6 @@ fn counts_the_file_cannot_hold_are_refused_before_allocating() {
     assert!(err.to_string().contains("line 3"), "{err}");
     let bad = b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n0\n";
     assert!(ply::parse_ply(Path::new("x.ply"), bad).is_err());
-}
-
-/// The shared data folder: env VOXCAST_DATA, else `../shared/data` beside the workspace.
-fn data_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("VOXCAST_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    if dir.exists() {
-        return Some(dir);
-    }
-    assert!(std::env::var("CI").as_deref() != Ok("true"), "{} missing on CI", dir.display());
-    eprintln!("skipping: {} not found (set VOXCAST_DATA)", dir.display());
-    None
 }
 
 #[test]

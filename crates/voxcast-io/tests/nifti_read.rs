@@ -10,6 +10,7 @@ use common::*;
 use voxcast::volume::{Geometry, Volume, VoxelData, VoxelType};
 use voxcast_io::nifti::{read_nifti, NiftiOptions};
 use voxcast_io::{write_nifti, AnatomicalSpace, IoError, Limits};
+use voxcast_testkit::{data_dir, scratch};
 
 fn read(path: &Path) -> Result<voxcast_io::Opened, IoError> {
     read_nifti(path, &NiftiOptions::default(), &Limits::default())

@@ -3,9 +3,10 @@
 
 mod common;
 
-use common::{data_dir, scratch, DATASETS};
+use common::DATASETS;
 use voxcast_io::nrrd::{read_nrrd, write_nrrd, NrrdEncoding, NrrdWriteOptions};
 use voxcast_io::{open, Limits, RawOptions};
+use voxcast_testkit::{data_dir, scratch};
 
 #[test]
 fn datasets_round_trip_through_nrrd() {

@@ -1,17 +1,15 @@
 //! TIFF stacks and folders of numbered PNG/TIFF slices: synthetic volumes written here and
 //! read back, numeric order, spacing, and truncated files.
 
-mod common;
-
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
-use common::scratch;
 use tiff::encoder::{colortype, TiffEncoder};
 use voxcast::volume::VoxelData;
 use voxcast_io::tiff::{read_slice_folder, read_tiff_stack};
 use voxcast_io::{IoError, Limits, RawOptions};
+use voxcast_testkit::scratch;
 
 const W: u32 = 7;
 const H: u32 = 5;

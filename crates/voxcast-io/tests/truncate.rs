@@ -6,8 +6,9 @@ mod common;
 
 use std::path::Path;
 
-use common::{copy_folder, data_dir, scratch, DATASETS};
+use common::{copy_folder, DATASETS};
 use voxcast_io::{open, Limits, RawOptions};
+use voxcast_testkit::{data_dir, scratch};
 
 /// Opens `path`; a panic fails the test with the cut named.
 fn must_fail(path: &Path, what: &str) {

@@ -7,10 +7,13 @@ mod common;
 use common::{get, post, request, start};
 use serde_json::json;
 use std::time::{Duration, Instant};
+use voxcast_testkit::scratch;
 use voxcast_web::Limits;
 
+/// A scratch folder holding the server's data folder (`data`, with a subfolder, a volume and
+/// a link to a volume outside it) and a volume beside it, outside (not the shared datasets).
 fn data_dir() -> (std::path::PathBuf, std::path::PathBuf) {
-    let root = std::env::temp_dir().join(format!("voxcast-web-http-{}", std::process::id()));
+    let root = scratch("web-http");
     let inside = root.join("data");
     std::fs::create_dir_all(inside.join("sub")).expect("temp dir");
     std::fs::write(inside.join("vol_8x8x8_uint8.raw"), vec![7u8; 512]).expect("write");

@@ -8,17 +8,8 @@ use voxcast::camera::{Camera, Orbit};
 use voxcast::classify::{ColorPoint, OpacityPoint, TransferFunction};
 use voxcast::phantom::Phantom;
 use voxcast::render::{render, Classification, Mode, RenderSettings};
-use voxcast::{Geometry, Image, Volume, VoxelData, VoxelType};
-
-fn rms(a: &Image, b: &Image) -> f64 {
-    let sum: f64 = a
-        .pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).truncate().length_squared() as f64)
-        .sum();
-    (sum / (3 * a.pixels().len()) as f64).sqrt()
-}
+use voxcast::{Geometry, Volume, VoxelData, VoxelType};
+use voxcast_testkit::rmse;
 
 fn peak(centre: f64, half_width: f64, alpha: f32) -> TransferFunction {
     TransferFunction::new(
@@ -48,8 +39,8 @@ fn report(name: &str, volume: &Volume, tf: &TransferFunction) {
     println!("{name}: RMS error to step 0.05 (colour in [0, 1])");
     println!("  step   post-classified   pre-integrated");
     for step in [2.0, 1.0, 0.5] {
-        let post = rms(&at(step, Classification::PostClassified), &reference);
-        let pre = rms(&at(step, Classification::PreIntegrated), &reference);
+        let post = rmse(&at(step, Classification::PostClassified), &reference);
+        let pre = rmse(&at(step, Classification::PreIntegrated), &reference);
         println!("  {step:<5}  {post:<16.5}  {pre:.5}");
     }
 }

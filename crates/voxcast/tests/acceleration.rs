@@ -17,12 +17,11 @@ use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
 use voxcast::{Image, Volume, VoxelType};
 
-mod common;
-use common::max_difference;
+use voxcast_testkit::{marschner_lobb, max_difference, rmse_rgba, with_threads};
 
 /// Marschner–Lobb 64³ u8 with the TF of the benchmark (visible only between 90 and 170).
 fn ml() -> (Volume, TransferFunction) {
-    common::marschner_lobb(64, VoxelType::U8)
+    marschner_lobb(64, VoxelType::U8)
 }
 
 fn camera(volume: &Volume, projection: Projection) -> Camera {
@@ -142,20 +141,11 @@ fn thread_count_does_not_change_accelerated_images() {
         };
         let frames: Vec<Image> = [1, 2, 3]
             .iter()
-            .map(|&n| {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
-                pool.install(|| render(&volume, &camera, &tf, &s).unwrap().0)
-            })
+            .map(|&n| with_threads(n, || render(&volume, &camera, &tf, &s).unwrap().0))
             .collect();
         assert_eq!(frames[0].pixels(), frames[1].pixels());
         assert_eq!(frames[0].pixels(), frames[2].pixels());
     }
-}
-
-fn rms_difference(a: &Image, b: &Image) -> f64 {
-    let sum: f64 =
-        a.pixels().iter().zip(b.pixels()).map(|(p, q)| (*p - *q).length_squared() as f64).sum();
-    (sum / (4 * a.pixels().len()) as f64).sqrt()
 }
 
 /// The adaptive step takes fewer samples in faint blocks and stays close to uniform steps:
@@ -185,7 +175,7 @@ fn adaptive_step_saves_samples_and_stays_close() {
         let adaptive = plain.clone().with_ray_casting(|r| r.adaptive_step = true);
         let (a, sa) = render(&volume, &camera, &tf, &plain).unwrap();
         let (b, sb) = render(&volume, &camera, &tf, &adaptive).unwrap();
-        let (rms, max) = (rms_difference(&a, &b), max_difference(&a, &b));
+        let (rms, max) = (rmse_rgba(&a, &b), max_difference(&a, &b));
         println!("{order:?}: rms {rms:.5}, max {max:.4}, samples {} vs {}", sb.samples, sa.samples);
         assert!(rms < 0.003 && max < 0.03, "{order:?}: rms {rms}, max {max}");
         assert!(sb.samples < sa.samples);

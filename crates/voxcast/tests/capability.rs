@@ -16,7 +16,8 @@ use voxcast::render::{
 };
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
-use voxcast::{Image, Volume, VoxelType};
+use voxcast::{Volume, VoxelType};
+use voxcast_testkit::bits;
 
 /// What each strategy renders, as its module documentation states it.
 fn expected_support(strategy: StrategyKind, feature: Feature) -> bool {
@@ -142,10 +143,6 @@ fn with_feature(
     Some((s, projection))
 }
 
-fn bits(image: &Image) -> Vec<[u32; 4]> {
-    image.pixels().iter().map(|p| p.to_array().map(f32::to_bits)).collect()
-}
-
 #[test]
 fn every_refused_pair_is_refused_and_every_accepted_one_renders() {
     let Scene { volume, tf } = scene();
@@ -171,9 +168,8 @@ fn every_refused_pair_is_refused_and_every_accepted_one_renders() {
             };
             // The order applies to DVR only: a projection's is immaterial, never refused.
             let used = !(feature == Feature::BackToFront && plain.mode.kind() != ModeKind::Dvr);
-            let first_refused = [implied, feature]
-                .into_iter()
-                .find(|&f| used && !expected_support(strategy, f));
+            let first_refused =
+                [implied, feature].into_iter().find(|&f| used && !expected_support(strategy, f));
             assert_eq!(
                 strategy.supports(feature),
                 expected_support(strategy, feature),

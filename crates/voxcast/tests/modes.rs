@@ -15,8 +15,7 @@ use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
 use voxcast::{Geometry, Image, Volume, VoxelData, VoxelType};
 
-mod common;
-use common::{max_difference, rmse as rms_difference};
+use voxcast_testkit::{max_difference, rmse, with_threads};
 
 fn settings(mode: Mode, step: f64) -> RenderSettings {
     RenderSettings { mode, step, early_ray_termination: 1.0, ..RenderSettings::default() }
@@ -266,7 +265,7 @@ fn preintegration_beats_post_classification_at_coarse_steps() {
             ..settings(Mode::default(), step)
         };
         let (pre, _) = render(&volume, &camera, &tf, &s).unwrap();
-        let (e_post, e_pre) = (rms_difference(&post, &reference), rms_difference(&pre, &reference));
+        let (e_post, e_pre) = (rmse(&post, &reference), rmse(&pre, &reference));
         assert!(e_pre < e_post, "step {step}: pre {e_pre} vs post {e_post}");
     }
 }
@@ -367,8 +366,7 @@ fn jitter_is_deterministic_per_pixel() {
     let tf = tf_1d();
     let s = RenderSettings { jitter: true, ..settings(Mode::default(), 1.0) };
     let run = |threads: usize, s: &RenderSettings| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| render(&volume, &camera, &tf, s).unwrap().0)
+        with_threads(threads, || render(&volume, &camera, &tf, s).unwrap().0)
     };
     let one = run(1, &s);
     assert_eq!(max_difference(&one, &run(3, &s)), 0.0);

@@ -12,21 +12,13 @@ use voxcast::render::{
 };
 use voxcast::shade::BlinnPhong;
 use voxcast::volume::Geometry;
-use voxcast::{Image, Volume, VoxelType};
+use voxcast::{Volume, VoxelType};
 
-mod common;
-
-fn ml(n: usize, voxel_type: VoxelType) -> (Volume, TransferFunction) {
-    common::marschner_lobb(n, voxel_type)
-}
+use voxcast_testkit::{bits, marschner_lobb, with_threads};
 
 fn camera(volume: &Volume, azimuth: f64, projection: Projection, size: usize) -> Camera {
     let orbit = Orbit { azimuth, elevation: 20.0, projection, ..Orbit::default() };
     Camera::orbit(volume.geometry(), &orbit, size, size).unwrap()
-}
-
-fn bits(image: &Image) -> Vec<[u32; 4]> {
-    image.pixels().iter().map(|p| p.to_array().map(f32::to_bits)).collect()
 }
 
 /// Renders with packets on and off; asserts the pixels are bitwise equal and returns the
@@ -59,7 +51,7 @@ fn packets_match_the_scalar_path_bitwise() {
     if !ray_packets_available() {
         println!("notice: this CPU has no AVX2; ray packets fall back to the scalar path");
     }
-    let (volume, tf) = ml(48, VoxelType::U8);
+    let (volume, tf) = marschner_lobb(48, VoxelType::U8);
     let plain = RenderSettings::default();
     let cases: Vec<(&str, RenderSettings, Projection)> = vec![
         ("unshaded", plain.clone(), Projection::Orthographic),
@@ -116,7 +108,7 @@ fn packets_marched_together_match_the_scalar_path_bitwise() {
     // packets whose rays enter close together skip by one leading ray's blocks (the packet's
     // "together" walk) at each margin, narrowest first; at the coarser sizes above, a packet
     // spans more than a fine block and skips lane by lane. All must give the scalar pixels.
-    let (volume, tf) = ml(40, VoxelType::U8);
+    let (volume, tf) = marschner_lobb(40, VoxelType::U8);
     let plain = RenderSettings::default();
     let cases: Vec<(&str, RenderSettings, Projection)> = vec![
         ("unshaded", plain.clone(), Projection::Orthographic),
@@ -157,7 +149,7 @@ fn packets_marched_together_match_the_scalar_path_bitwise() {
 #[test]
 fn packets_match_on_u16_and_on_rotated_anisotropic_grids() {
     // u16 voxels: the kernel's other gather (ML over 0 … 65535, the benchmark's TF scaled).
-    let (volume, _) = ml(40, VoxelType::U16);
+    let (volume, _) = marschner_lobb(40, VoxelType::U16);
     let tf = TransferFunction::from_json_str(
         r#"{"color": [[0, 0, 0, 0], [23130, 0.2, 0.3, 0.9], [32896, 1, 0.6, 0.2], [43690, 1, 1, 1], [65535, 1, 1, 1]],
             "opacity": [[0, 0], [23130, 0], [32896, 0.08], [43690, 0], [65535, 0]]}"#,
@@ -201,7 +193,7 @@ fn packets_match_on_u16_and_on_rotated_anisotropic_grids() {
 
 #[test]
 fn packets_match_every_progressive_level_and_thread_count() {
-    let (volume, tf) = ml(40, VoxelType::U8);
+    let (volume, tf) = marschner_lobb(40, VoxelType::U8);
     let cam = camera(&volume, 30.0, Projection::Orthographic, 50);
     let settings = RenderSettings { shading: shaded(), ..RenderSettings::default() };
     let progressive = |s: &RenderSettings| {
@@ -217,15 +209,14 @@ fn packets_match_every_progressive_level_and_thread_count() {
     assert!(on == off, "progressive levels differ between packets and the scalar path");
     let (full, _) = render(&volume, &cam, &tf, &settings).unwrap();
     assert!(on.0 == bits(&full), "the last progressive level differs from a full render");
-    let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
-    let one = pool(1).install(|| render(&volume, &cam, &tf, &settings).unwrap().0);
-    let three = pool(3).install(|| render(&volume, &cam, &tf, &settings).unwrap().0);
+    let one = with_threads(1, || render(&volume, &cam, &tf, &settings).unwrap().0);
+    let three = with_threads(3, || render(&volume, &cam, &tf, &settings).unwrap().0);
     assert!(bits(&one) == bits(&three), "packets differ between 1 and 3 threads");
 }
 
 #[test]
 fn packet_skipping_counts_add_up_and_save_samples() {
-    let (volume, tf) = ml(64, VoxelType::U8);
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     // 64 pixels: packets mostly skip lane by lane; 200: mostly together (see above).
     for size in [64, 200] {
         let cam = camera(&volume, 30.0, Projection::Orthographic, size);
@@ -259,7 +250,7 @@ fn ordered_mip_and_minip_equal_the_plain_walk_with_fewer_samples() {
         (VoxelType::F32, true),
     ];
     for (voxel_type, ray_packets) in cases {
-        let (volume, _) = ml(48, voxel_type);
+        let (volume, _) = marschner_lobb(48, voxel_type);
         let range = volume.value_range();
         let grey = TransferFunction::grey_ramp(range.min, range.max);
         for mode in [Mode::Mip, Mode::Minip] {

@@ -10,8 +10,7 @@ use voxcast::render::{render, Mode, Order, RenderSettings};
 use voxcast::shade::BlinnPhong;
 use voxcast::{Geometry, Image, Volume, VoxelData, VoxelType};
 
-mod common;
-use common::max_difference;
+use voxcast_testkit::{bits, max_difference, with_threads};
 
 /// A deterministic pseudo-random u8 volume that contains 0 and 255.
 fn random_u8(dims: [usize; 3], seed: u64) -> Volume {
@@ -254,19 +253,12 @@ fn thread_count_does_not_change_a_bit() {
     let (volume, camera, tf) = orbit_scene();
     let mut s = settings(Mode::default(), 0.5);
     s.shading = Some(BlinnPhong::default());
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| render(&volume, &camera, &tf, &s).unwrap().0)
-    };
+    let run =
+        |threads: usize| with_threads(threads, || render(&volume, &camera, &tf, &s).unwrap().0);
     let one = run(1);
     for threads in [2, 3, 8] {
         let many = run(threads);
-        let same = one
-            .pixels()
-            .iter()
-            .zip(many.pixels())
-            .all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits));
-        assert!(same, "{threads} threads differ from one");
+        assert!(bits(&one) == bits(&many), "{threads} threads differ from one");
     }
 }
 

@@ -13,26 +13,11 @@ use voxcast::render::{render, Clip, CropBox, Feature, Limitation, Mode, RenderEr
 use voxcast::render::{RenderSettings, Strategy, StrategyKind};
 use voxcast::sample::{Filter, Sampler, Trilinear, VoxelGrid};
 use voxcast::shade::BlinnPhong;
-use voxcast::{Geometry, Image, Volume, VoxelData, VoxelType};
+use voxcast::{Geometry, Volume, VoxelData, VoxelType};
+use voxcast_testkit::{bits, grey_max_difference, grey_rmse, psnr, with_threads};
 
 fn average_settings(strategy: Strategy, step: f64) -> RenderSettings {
     RenderSettings { mode: Mode::Average, step, strategy, ..RenderSettings::default() }
-}
-
-/// RMS difference of the grey values (red channel; the TF is grey) over the whole image.
-fn rmse(a: &Image, b: &Image) -> f64 {
-    let sum: f64 =
-        a.pixels().iter().zip(b.pixels()).map(|(p, q)| ((p.x - q.x) as f64).powi(2)).sum();
-    (sum / a.pixels().len() as f64).sqrt()
-}
-
-fn max_difference(a: &Image, b: &Image) -> f64 {
-    a.pixels().iter().zip(b.pixels()).map(|(p, q)| (p.x - q.x).abs() as f64).fold(0.0, f64::max)
-}
-
-/// PSNR in dB for values in [0, 1].
-fn psnr(a: &Image, b: &Image) -> f64 {
-    -20.0 * rmse(a, b).log10()
 }
 
 /// A Gaussian blob of world standard deviation `sigma` centred at `centre` (world), sampled
@@ -204,8 +189,9 @@ fn average_agrees_with_ray_casting() {
             let (r, _) =
                 render(&volume, &camera, &tf, &average_settings(Strategy::default(), 0.25))
                     .unwrap();
-            let (e, m) = (rmse(&f, &r), max_difference(&f, &r));
-            eprintln!("{phantom} {view}: RMSE {e:.2e} (PSNR {:.1} dB), max {m:.2e}", psnr(&f, &r));
+            // Grey images (the TF is grey): the red channel over the whole image.
+            let (e, m) = (grey_rmse(&f, &r), grey_max_difference(&f, &r));
+            eprintln!("{phantom} {view}: RMSE {e:.2e} (PSNR {:.1} dB), max {m:.2e}", psnr(e));
             assert!(e < max_rmse && m < max_abs, "{phantom} {view}: RMSE {e:.2e}, max {m:.2e}");
             assert_eq!(stats.rays, (camera.width() * camera.height()) as u64);
         }
@@ -219,7 +205,7 @@ fn same_image_for_one_and_three_threads() {
     let tf = TransferFunction::grey_ramp(0.0, 255.0);
     let cameras = [oblique(volume.geometry(), 64), orbit(volume.geometry(), 0.0, 0.0, 48)];
     let frames = |threads: usize| {
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| {
+        with_threads(threads, || {
             let fourier = FourierVolume::new(&volume).unwrap();
             let settings = average_settings(Strategy::Fourier, 0.5);
             cameras
@@ -230,11 +216,7 @@ fn same_image_for_one_and_three_threads() {
     };
     let (one, three) = (frames(1), frames(3));
     for (a, b) in one.iter().zip(&three) {
-        assert!(a
-            .pixels()
-            .iter()
-            .zip(b.pixels())
-            .all(|(p, q)| p.to_array().map(f32::to_bits) == q.to_array().map(f32::to_bits)));
+        assert!(bits(a) == bits(b));
     }
 }
 

@@ -4,9 +4,6 @@
 //! final image agrees with ray casting within the error of the two resamplings, any thread
 //! count gives the same bits, and what is not supported is refused.
 
-mod common;
-
-use common::{psnr, rmse};
 use glam::{DVec3, Vec3, Vec4};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -25,6 +22,9 @@ use voxcast::render::{
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
 use voxcast::{Geometry, Image, Volume, VoxelType};
+use voxcast_testkit::{
+    bits, marschner_lobb, max_difference, max_pixel_difference, psnr, rmse, with_threads,
+};
 
 /// A principal axis and whether rays run towards increasing index along it.
 type Principal = (usize, bool);
@@ -35,14 +35,6 @@ fn orbit(azimuth: f64, elevation: f64) -> Orbit {
 
 fn shear_warp(shading: Option<BlinnPhong>) -> RenderSettings {
     RenderSettings { strategy: Strategy::ShearWarp, shading, ..RenderSettings::default() }
-}
-
-/// Marschner–Lobb, n³ u8, with the example transfer function.
-fn marschner_lobb(n: usize) -> (Volume, TransferFunction) {
-    let volume = Phantom::MarschnerLobb.generate(n, VoxelType::U8).unwrap();
-    let text = include_str!("../../../examples/tf/marschner-lobb.json");
-    let tf = TransferFunction::from_json_str(text, &volume.value_range()).unwrap();
-    (volume, tf)
 }
 
 /// A denser TF for the same phantom, so that rays terminate early.
@@ -81,10 +73,6 @@ fn rmse_inside(image: &Image, reference: &Image) -> f64 {
     }
     assert!(count > w * h / 4, "the footprint covers a quarter of the image");
     (sum / (3 * count) as f64).sqrt()
-}
-
-fn max_difference(a: &[Vec4], b: &[Vec4]) -> f32 {
-    a.iter().zip(b).map(|(p, q)| (*p - *q).abs().max_element()).fold(0.0, f32::max)
 }
 
 /// The ray caster at the shear-warp's sample distance (the same Δ between samples).
@@ -187,7 +175,7 @@ fn shear_then_warp_is_the_camera_projection() {
 /// degree of the central-difference gradient and the gradient-opacity factor.
 #[test]
 fn runs_decode_to_the_classified_volume() {
-    let (volume, tf) = marschner_lobb(32);
+    let (volume, tf) = marschner_lobb(32, VoxelType::U8);
     let go = GradientOpacity::new(vec![(0.0, 0.0), (40.0, 1.0)]).unwrap();
     let range = volume.value_range();
     let [nx, ny, nz] = volume.dims();
@@ -335,7 +323,7 @@ fn reference_intermediate(
 /// termination, for views along each principal axis. Measured: at most 2.4e-7; tolerance 1e-6.
 #[test]
 fn intermediate_image_equals_the_plain_reference() {
-    let (volume, _) = marschner_lobb(32);
+    let (volume, _) = marschner_lobb(32, VoxelType::U8);
     let go = GradientOpacity::new(vec![(0.0, 0.2), (30.0, 1.0)]).unwrap();
     let mut worst = 0.0f32;
     let cases = [
@@ -354,7 +342,7 @@ fn intermediate_image_equals_the_plain_reference() {
                 (f.intermediate_size()[0], f.intermediate_size()[1])
             );
             let reference = reference_intermediate(&volume, &tf, &classified, &f, &settings);
-            let e = max_difference(&image.pixels, &reference);
+            let e = max_pixel_difference(&image.pixels, &reference);
             worst = worst.max(e);
             assert!(e < 1e-6, "az {az} el {el} shading {}: {e}", shading.is_some());
             assert!(stats.terminated > 0, "the TF is dense enough to stop rays");
@@ -369,7 +357,7 @@ fn intermediate_image_equals_the_plain_reference() {
 /// leaves it alone afterwards); a transparent TF takes none and shows the background.
 #[test]
 fn opaque_pixels_take_one_sample_and_transparent_voxels_none() {
-    let (volume, _) = marschner_lobb(32);
+    let (volume, _) = marschner_lobb(32, VoxelType::U8);
     let camera = Camera::orbit(volume.geometry(), &orbit(30.0, 20.0), 64, 64).unwrap();
     let opaque = TransferFunction::grey_ramp(0.0, 255.0);
     let settings = shear_warp(None);
@@ -398,7 +386,7 @@ fn opaque_pixels_take_one_sample_and_transparent_voxels_none() {
 /// on a grid with anisotropic spacing and a rotated direction, unshaded and shaded.
 #[test]
 fn agrees_with_ray_casting_within_the_resampling_error() {
-    let (volume, tf) = marschner_lobb(64);
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let mut report = Vec::new();
     // (shading, views, RMSE tolerance)
     // Measured RMSE: unshaded 0.0134 and 0.0155, shaded 0.0125 and 0.0117.
@@ -472,7 +460,7 @@ fn agrees_with_ray_casting_within_the_resampling_error() {
 /// back without early termination (to float rounding).
 #[test]
 fn back_to_front_equals_front_to_back() {
-    let (volume, tf) = marschner_lobb(32);
+    let (volume, tf) = marschner_lobb(32, VoxelType::U8);
     let camera = Camera::orbit(volume.geometry(), &orbit(-60.0, 30.0), 64, 64).unwrap();
     let front =
         RenderSettings { early_ray_termination: 1.0, ..shear_warp(Some(BlinnPhong::default())) };
@@ -480,7 +468,7 @@ fn back_to_front_equals_front_to_back() {
     let (a, sa) = render(&volume, &camera, &tf, &front).unwrap();
     let (b, sb) = render(&volume, &camera, &tf, &back).unwrap();
     assert_eq!(sa.samples, sb.samples);
-    let e = max_difference(a.pixels(), b.pixels());
+    let e = max_difference(&a, &b);
     assert!(e < 1e-5, "{e}");
 }
 
@@ -488,7 +476,7 @@ fn back_to_front_equals_front_to_back() {
 /// changes by less than the opacity left (1 − threshold).
 #[test]
 fn early_ray_termination_is_honoured() {
-    let (volume, _) = marschner_lobb(32);
+    let (volume, _) = marschner_lobb(32, VoxelType::U8);
     let tf = dense_tf();
     let camera = Camera::orbit(volume.geometry(), &orbit(30.0, 20.0), 64, 64).unwrap();
     let on = RenderSettings { early_ray_termination: 0.95, ..shear_warp(None) };
@@ -497,14 +485,14 @@ fn early_ray_termination_is_honoured() {
     let (b, sb) = render(&volume, &camera, &tf, &off).unwrap();
     assert!(sa.terminated > 0 && sb.terminated == 0);
     assert!(sa.samples < sb.samples, "{} vs {}", sa.samples, sb.samples);
-    assert!(max_difference(a.pixels(), b.pixels()) <= 0.05 + 1e-6);
+    assert!(max_difference(&a, &b) <= 0.05 + 1e-6);
 }
 
 /// Crop box and clip planes keep the same part of the volume as ray casting does (measured
 /// RMSE to ray casting 0.0103 and 0.0108; tolerance 0.013), and remove a visible part.
 #[test]
 fn crop_and_clip_planes_follow_the_ray_caster() {
-    let (volume, tf) = marschner_lobb(48);
+    let (volume, tf) = marschner_lobb(48, VoxelType::U8);
     let camera = Camera::orbit(volume.geometry(), &orbit(30.0, 20.0), 96, 96).unwrap();
     let crop = Clip {
         crop: Some(CropBox { lo: [5.0, 0.0, 10.5], hi: [40.0, 30.0, 47.0] }),
@@ -533,28 +521,23 @@ fn crop_and_clip_planes_follow_the_ray_caster() {
 /// Test 4: one thread and three give the same bits (and the same counts).
 #[test]
 fn thread_count_does_not_change_a_bit() {
-    let (volume, _) = marschner_lobb(48);
+    let (volume, _) = marschner_lobb(48, VoxelType::U8);
     let camera = Camera::orbit(volume.geometry(), &orbit(30.0, 20.0), 96, 96).unwrap();
     let settings =
         RenderSettings { early_ray_termination: 0.9, ..shear_warp(Some(BlinnPhong::default())) };
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| render(&volume, &camera, &dense_tf(), &settings).unwrap())
+        with_threads(threads, || render(&volume, &camera, &dense_tf(), &settings).unwrap())
     };
     let (one, s1) = run(1);
     let (three, s3) = run(3);
     assert_eq!(s1, s3);
-    assert!(one
-        .pixels()
-        .iter()
-        .zip(three.pixels())
-        .all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)));
+    assert!(bits(&one) == bits(&three));
 }
 
 /// A classified volume renders many views; a shaded frame needs normals.
 #[test]
 fn one_classification_serves_many_views() {
-    let (volume, tf) = marschner_lobb(32);
+    let (volume, tf) = marschner_lobb(32, VoxelType::U8);
     let unshaded = shear_warp(None);
     let classified = ClassifiedVolume::classify(&volume, &tf, &unshaded).unwrap();
     for az in [0.0, 45.0, 90.0, 135.0] {
@@ -579,7 +562,7 @@ fn one_classification_serves_many_views() {
 /// Test 5: what shear-warp does not do is refused, saying why.
 #[test]
 fn unsupported_requests_are_refused() {
-    let (volume, tf) = marschner_lobb(32);
+    let (volume, tf) = marschner_lobb(32, VoxelType::U8);
     let g = volume.geometry();
     let ortho = Camera::orbit(g, &orbit(30.0, 20.0), 32, 32).unwrap();
     let perspective = Orbit { projection: Projection::Perspective, ..orbit(30.0, 20.0) };
@@ -647,7 +630,7 @@ fn axis_views_are_exact() {
         let (sw, _) = render(&volume, &camera, &tf, &dvr).unwrap();
         let rc = RenderSettings { strategy: Strategy::default(), step: 1.0, ..dvr.clone() };
         let (rc, _) = render(&volume, &camera, &tf, &rc).unwrap();
-        let e = max_difference(sw.pixels(), rc.pixels());
+        let e = max_difference(&sw, &rc);
         worst = worst.max(e);
         assert!(e < 1e-6, "{view:?} dvr: {e}");
         let mip = RenderSettings { mode: Mode::Mip, ..shear_warp(None) };
@@ -686,7 +669,7 @@ fn axis_views_are_exact() {
 /// exactly the voxels within one voxel of a value the TF can show.
 #[test]
 fn mip_agrees_with_ray_casting() {
-    let (volume, _) = marschner_lobb(64);
+    let (volume, _) = marschner_lobb(64, VoxelType::U8);
     let ramp = TransferFunction::grey_ramp(0.0, 255.0);
     let camera = Camera::orbit(volume.geometry(), &orbit(30.0, 20.0), 128, 128).unwrap();
     let background = Background::Transparent;
@@ -705,7 +688,7 @@ fn mip_agrees_with_ray_casting() {
     assert!(e < 1.5 * floor && e < 0.02, "{e} against {floor}");
     // The encoding: a voxel is kept when a voxel of its 3 × 3 slice neighbourhood exceeds
     // 199.999 (the TF below shows 200 and less as nothing).
-    let (small, _) = marschner_lobb(24);
+    let (small, _) = marschner_lobb(24, VoxelType::U8);
     let hiding = TransferFunction::new(
         vec![ColorPoint { value: 0.0, rgb: [1.0; 3] }],
         vec![OpacityPoint { value: 200.0, alpha: 0.0 }, OpacityPoint { value: 201.0, alpha: 1.0 }],

@@ -9,10 +9,7 @@
 //! - homogeneous slabs: the discrete closed form within 1e-5 and Beer–Lambert's
 //!   `C·(1 − e^(−κL))` within the one plane that the Riemann sum adds.
 
-mod common;
-
-use common::{max_difference, psnr, rmse};
-use glam::{DVec3, Vec4};
+use glam::DVec3;
 use voxcast::camera::{AxisView, Camera, Orbit, Projection};
 use voxcast::classify::{ColorPoint, OpacityPoint, TransferFunction, TransferFunction2d, Widget};
 use voxcast::phantom::Phantom;
@@ -23,7 +20,8 @@ use voxcast::render::{
 };
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
-use voxcast::{Geometry, Image, Volume, VoxelData, VoxelType};
+use voxcast::{Geometry, Volume, VoxelData, VoxelType};
+use voxcast_testkit::{bits, marschner_lobb, max_difference, psnr, rmse, with_threads};
 
 fn settings(strategy: Strategy, step: f64) -> RenderSettings {
     // Without empty-space skipping the ray caster takes every sample, so counts compare.
@@ -33,14 +31,6 @@ fn settings(strategy: Strategy, step: f64) -> RenderSettings {
         ray.empty_space_skipping = false;
     }
     s
-}
-
-fn marschner_lobb() -> (Volume, TransferFunction) {
-    let volume = Phantom::MarschnerLobb.generate(64, VoxelType::U8).unwrap();
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/tf/marschner-lobb.json");
-    let text = std::fs::read_to_string(path).unwrap();
-    let tf = TransferFunction::from_json_str(&text, &volume.value_range()).unwrap();
-    (volume, tf)
 }
 
 fn orbit(volume: &Volume, azimuth: f64, elevation: f64, projection: Projection) -> Camera {
@@ -69,7 +59,7 @@ const MARSCHNER_LOBB: [(Strategy, [f64; 4]); 2] = [
 
 #[test]
 fn slicing_agrees_with_ray_casting_on_marschner_lobb() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     for (strategy, tolerances) in MARSCHNER_LOBB {
         for ((name, camera, shaded), tolerance) in scenes(&volume).into_iter().zip(tolerances) {
             let mut s = settings(Strategy::default(), 0.5);
@@ -90,7 +80,7 @@ fn slicing_agrees_with_ray_casting_on_marschner_lobb() {
 /// agree to rounding.
 #[test]
 fn axis_views_sample_where_the_ray_caster_does() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     for view in [AxisView::Z, AxisView::NegX, AxisView::Y] {
         let camera = Camera::axis_view(volume.geometry(), view, None).unwrap();
         for (strategy, step) in
@@ -124,7 +114,7 @@ fn axis_views_sample_where_the_ray_caster_does() {
 
 #[test]
 fn the_2d_stack_switches_with_the_view() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let g = volume.geometry();
     let at = |azimuth: f64, projection| stack_axis(g, &orbit(&volume, azimuth, 0.0, projection));
     for projection in [Projection::Orthographic, Projection::Perspective] {
@@ -276,7 +266,7 @@ fn slice3d_corrects_opacity_per_pixel_in_perspective() {
 
 #[test]
 fn both_orders_give_the_same_image() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let camera = orbit(&volume, 30.0, 20.0, Projection::Perspective);
     for strategy in [Strategy::Slice2d, Strategy::Slice3d] {
         let mut s = settings(strategy, 0.5);
@@ -316,7 +306,7 @@ fn early_termination_stops_opaque_pixels() {
 
 #[test]
 fn crop_clip_and_pre_integration_follow_the_ray_caster() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let camera = orbit(&volume, 30.0, 20.0, Projection::Orthographic);
     let clip = Clip {
         crop: Some(CropBox { lo: [5.0, 0.0, 10.0], hi: [60.0, 50.5, 63.0] }),
@@ -355,7 +345,7 @@ fn crop_clip_and_pre_integration_follow_the_ray_caster() {
 
 #[test]
 fn thread_count_does_not_change_a_bit() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     for strategy in [Strategy::Slice2d, Strategy::Slice3d] {
         for projection in [Projection::Orthographic, Projection::Perspective] {
             let camera = orbit(&volume, 30.0, 20.0, projection);
@@ -363,14 +353,10 @@ fn thread_count_does_not_change_a_bit() {
             s.shading = Some(BlinnPhong::default());
             s.early_ray_termination = 0.95;
             let run = |threads: usize| {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-                pool.install(|| render(&volume, &camera, &tf, &s).unwrap())
+                with_threads(threads, || render(&volume, &camera, &tf, &s).unwrap())
             };
             let (one, one_stats) = run(1);
             let (three, three_stats) = run(3);
-            let bits = |i: &Image| -> Vec<[u32; 4]> {
-                i.pixels().iter().map(|p: &Vec4| p.to_array().map(f32::to_bits)).collect()
-            };
             assert!(bits(&one) == bits(&three), "{strategy} {projection:?}");
             assert_eq!(one_stats, three_stats);
         }
@@ -379,7 +365,7 @@ fn thread_count_does_not_change_a_bit() {
 
 #[test]
 fn unsupported_requests_are_refused() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let camera = orbit(&volume, 30.0, 20.0, Projection::Orthographic);
     let tf2d = TransferFunction2d::new(vec![Widget::Rectangle {
         value: [0.0, 255.0],

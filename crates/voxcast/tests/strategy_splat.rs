@@ -7,10 +7,7 @@
 //!   footprints sums to 1 within 0.25 %), equal to ray casting along an axis within the same;
 //! - Marschner–Lobb 64³ with `examples/tf/marschner-lobb.json`, 64×64: see [`MARSCHNER_LOBB`].
 
-mod common;
-
-use common::{max_difference, psnr, rmse};
-use glam::{DVec3, Vec4};
+use glam::DVec3;
 use voxcast::camera::{AxisView, Camera, Orbit, Projection};
 use voxcast::classify::{ColorPoint, GradientOpacity, OpacityPoint, TransferFunction};
 use voxcast::phantom::Phantom;
@@ -21,18 +18,11 @@ use voxcast::render::{
 };
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
-use voxcast::{Background, Geometry, Image, Volume, VoxelData, VoxelType};
+use voxcast::{Background, Geometry, Volume, VoxelData, VoxelType};
+use voxcast_testkit::{bits, marschner_lobb, max_difference, psnr, rmse, with_threads};
 
 fn settings(strategy: Strategy) -> RenderSettings {
     RenderSettings { strategy, step: 0.5, early_ray_termination: 1.0, ..RenderSettings::default() }
-}
-
-fn marschner_lobb(n: usize) -> (Volume, TransferFunction) {
-    let volume = Phantom::MarschnerLobb.generate(n, VoxelType::U8).unwrap();
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/tf/marschner-lobb.json");
-    let text = std::fs::read_to_string(path).unwrap();
-    let tf = TransferFunction::from_json_str(&text, &volume.value_range()).unwrap();
-    (volume, tf)
 }
 
 fn orbit(
@@ -183,7 +173,7 @@ fn scenes(g: &Geometry) -> Vec<(&'static str, Camera, bool, bool)> {
 
 #[test]
 fn splatting_agrees_with_ray_casting_on_marschner_lobb() {
-    let (volume, tf) = marschner_lobb(64);
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     for ((name, camera, shaded, gradient), tolerance) in
         scenes(volume.geometry()).into_iter().zip(MARSCHNER_LOBB)
     {
@@ -219,7 +209,7 @@ fn splatting_agrees_with_ray_casting_on_marschner_lobb() {
 /// Every voxel is counted once: the transparent ones as skipped, the others as samples.
 #[test]
 fn transparent_voxels_are_skipped_and_counted() {
-    let (volume, tf) = marschner_lobb(32);
+    let (volume, tf) = marschner_lobb(32, VoxelType::U8);
     let camera = orbit(volume.geometry(), 30.0, 20.0, Projection::Orthographic, 64);
     let (_, stats) = render(&volume, &camera, &tf, &settings(Strategy::Splat)).unwrap();
     let transparent = match volume.data() {
@@ -233,7 +223,7 @@ fn transparent_voxels_are_skipped_and_counted() {
 
 #[test]
 fn orders_and_early_termination() {
-    let (volume, tf) = marschner_lobb(48);
+    let (volume, tf) = marschner_lobb(48, VoxelType::U8);
     let camera = orbit(volume.geometry(), 30.0, 20.0, Projection::Perspective, 64);
     let mut s = settings(Strategy::Splat);
     s.shading = Some(BlinnPhong::default());
@@ -258,21 +248,16 @@ fn orders_and_early_termination() {
 
 #[test]
 fn thread_count_does_not_change_a_bit() {
-    let (volume, tf) = marschner_lobb(48);
+    let (volume, tf) = marschner_lobb(48, VoxelType::U8);
     for projection in [Projection::Orthographic, Projection::Perspective] {
         let camera = orbit(volume.geometry(), 30.0, 20.0, projection, 64);
         let mut s = settings(Strategy::Splat);
         s.shading = Some(BlinnPhong::default());
         s.early_ray_termination = 0.95;
-        let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| render(&volume, &camera, &tf, &s).unwrap())
-        };
+        let run =
+            |threads: usize| with_threads(threads, || render(&volume, &camera, &tf, &s).unwrap());
         let (one, one_stats) = run(1);
         let (three, three_stats) = run(3);
-        let bits = |i: &Image| -> Vec<[u32; 4]> {
-            i.pixels().iter().map(|p: &Vec4| p.to_array().map(f32::to_bits)).collect()
-        };
         assert!(bits(&one) == bits(&three), "{projection:?}");
         assert_eq!(one_stats, three_stats);
     }
@@ -280,7 +265,7 @@ fn thread_count_does_not_change_a_bit() {
 
 #[test]
 fn unsupported_requests_are_refused() {
-    let (volume, tf) = marschner_lobb(32);
+    let (volume, tf) = marschner_lobb(32, VoxelType::U8);
     let camera = orbit(volume.geometry(), 30.0, 20.0, Projection::Orthographic, 16);
     let base = settings(Strategy::Splat);
     let crop = Clip { crop: Some(CropBox { lo: [0.0; 3], hi: [20.0; 3] }), planes: vec![] };

@@ -16,19 +16,13 @@ use voxcast::render::{
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
 use voxcast::{Image, Volume, VoxelType};
+use voxcast_testkit::{bits, marschner_lobb, max_difference_rgb, rmse, with_threads};
 
 const TEMPLATES: [Traversal; 3] = [
     Traversal::Template(Connectivity::TwentySix),
     Traversal::Template(Connectivity::Eighteen),
     Traversal::Template(Connectivity::Six),
 ];
-
-fn marschner_lobb() -> (Volume, TransferFunction) {
-    let volume = Phantom::MarschnerLobb.generate(64, VoxelType::U8).unwrap();
-    let json = include_str!("../../../examples/tf/marschner-lobb.json");
-    let tf = TransferFunction::from_json_str(json, &volume.value_range()).unwrap();
-    (volume, tf)
-}
 
 /// The distance field with a translucent shell at radius 15 and a faint interior.
 fn sphere() -> (Volume, TransferFunction) {
@@ -74,22 +68,7 @@ fn stats(
 
 /// (RMSE, largest absolute difference) over the RGB channels.
 fn difference(a: &Image, b: &Image) -> (f64, f64) {
-    let (mut sum, mut worst) = (0.0f64, 0.0f64);
-    for (p, q) in a.pixels().iter().zip(b.pixels()) {
-        for c in 0..3 {
-            let d = (p[c] - q[c]) as f64;
-            sum += d * d;
-            worst = worst.max(d.abs());
-        }
-    }
-    ((sum / (3 * a.pixels().len()) as f64).sqrt(), worst)
-}
-
-fn bitwise_equal(a: &Image, b: &Image) -> bool {
-    a.pixels()
-        .iter()
-        .zip(b.pixels())
-        .all(|(p, q)| p.to_array().map(f32::to_bits) == q.to_array().map(f32::to_bits))
+    (rmse(a, b), max_difference_rgb(a, b) as f64)
 }
 
 /// One comparison against the fine reference.
@@ -105,7 +84,7 @@ struct Case {
 /// orthographic (azimuth 30°, elevation 20°) and axis views, DVR and MIP (MIP through a grey
 /// ramp over the data range).
 fn cases() -> Vec<Case> {
-    let (ml, ml_tf) = marschner_lobb();
+    let (ml, ml_tf) = marschner_lobb(64, VoxelType::U8);
     let (sp, sp_tf) = sphere();
     let ramp = |v: &Volume| TransferFunction::grey_ramp(v.value_range().min, v.value_range().max);
     let (ml_ramp, sp_ramp) = (ramp(&ml), ramp(&sp));
@@ -252,7 +231,7 @@ fn templates_are_close_to_fine_uniform_stepping() {
 /// the voxels of the column). Measured difference: 0.
 #[test]
 fn axis_view_templates_equal_nearest_ray_casting_at_step_1() {
-    let (ml, ml_tf) = marschner_lobb();
+    let (ml, ml_tf) = marschner_lobb(64, VoxelType::U8);
     let ramp = TransferFunction::grey_ramp(0.0, 255.0);
     let geometry = voxcast::Geometry::with_spacing([20, 16, 12], [1.0, 0.5, 2.0]).unwrap();
     let skewed = Volume::from_fn(geometry, VoxelType::U8, |i, j, k| {
@@ -287,7 +266,7 @@ fn axis_view_templates_equal_nearest_ray_casting_at_step_1() {
 /// once (with early ray termination off); the 18- and 6-connected ones at least once.
 #[test]
 fn template_26_samples_every_voxel_once() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let voxels = volume.geometry().voxel_count() as u64;
     for (azimuth, elevation) in [(30.0, 20.0), (-75.0, 40.0), (135.0, -60.0), (45.0, 35.26)] {
         let orbit = Orbit { azimuth, elevation, ..Orbit::default() };
@@ -306,7 +285,7 @@ fn template_26_samples_every_voxel_once() {
 /// The same image for one thread and three, bit for bit, with and without jitter, shaded.
 #[test]
 fn thread_count_does_not_change_a_bit() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let camera = oblique(&volume, 72);
     for traversal in [Traversal::Dda, TEMPLATES[0], TEMPLATES[2]] {
         for jitter in [false, true] {
@@ -315,11 +294,8 @@ fn thread_count_does_not_change_a_bit() {
                 shading: Some(BlinnPhong::default()),
                 ..settings(Mode::default(), 0.5, traversal)
             };
-            let run = |threads: usize| {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-                pool.install(|| draw(&volume, &camera, &tf, &s))
-            };
-            assert!(bitwise_equal(&run(1), &run(3)), "{traversal} jitter {jitter}");
+            let run = |threads: usize| with_threads(threads, || draw(&volume, &camera, &tf, &s));
+            assert!(bits(&run(1)) == bits(&run(3)), "{traversal} jitter {jitter}");
         }
     }
 }
@@ -331,21 +307,19 @@ fn thread_count_does_not_change_a_bit() {
 /// are the voxel centres.
 #[test]
 fn jitter_moves_dda_samples_within_their_cells() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let camera = oblique(&volume, 96);
     let fine = draw(&volume, &camera, &tf, &settings(Mode::default(), 0.1, Traversal::Uniform));
     let plain = settings(Mode::default(), 0.5, Traversal::Dda);
     let jittered = RenderSettings { jitter: true, ..plain.clone() };
     let (a, b) = (draw(&volume, &camera, &tf, &plain), draw(&volume, &camera, &tf, &jittered));
-    assert!(!bitwise_equal(&a, &b));
+    assert!(bits(&a) != bits(&b));
     let (rmse, _) = difference(&b, &fine);
     assert!(rmse < 0.0033, "{rmse}");
     let template = settings(Mode::default(), 0.5, TEMPLATES[0]);
     let jittered = RenderSettings { jitter: true, ..template.clone() };
-    let same = bitwise_equal(
-        &draw(&volume, &camera, &tf, &template),
-        &draw(&volume, &camera, &tf, &jittered),
-    );
+    let same = bits(&draw(&volume, &camera, &tf, &template))
+        == bits(&draw(&volume, &camera, &tf, &jittered));
     assert!(same);
 }
 
@@ -353,7 +327,7 @@ fn jitter_moves_dda_samples_within_their_cells() {
 /// early ray termination (measured difference below 1e-6).
 #[test]
 fn back_to_front_equals_front_to_back() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let camera = oblique(&volume, 64);
     for traversal in [Traversal::Dda, TEMPLATES[0], TEMPLATES[1], TEMPLATES[2]] {
         let front = RenderSettings {
@@ -373,7 +347,7 @@ fn back_to_front_equals_front_to_back() {
 /// templates 0.0087 / 0.136 (26-connected), 0.0079 / 0.115 (6-connected).
 #[test]
 fn clipping_keeps_the_same_part_of_the_volume() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let camera = oblique(&volume, 96);
     let clip = Clip {
         crop: Some(CropBox { lo: [4.0, 10.5, 0.0], hi: [55.0, 63.0, 50.0] }),
@@ -403,7 +377,7 @@ fn clipping_keeps_the_same_part_of_the_volume() {
 /// against the fine reference: rmse 0.0015, max 0.0185).
 #[test]
 fn perspective_templates_are_refused_and_dda_works() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let orbit = Orbit {
         azimuth: 30.0,
         elevation: 20.0,
@@ -429,7 +403,7 @@ fn perspective_templates_are_refused_and_dda_works() {
 /// Pre-integration bakes slabs of one length; the traversals with unequal steps refuse it.
 #[test]
 fn pre_integration_is_refused_with_unequal_steps() {
-    let (volume, tf) = marschner_lobb();
+    let (volume, tf) = marschner_lobb(64, VoxelType::U8);
     let camera = oblique(&volume, 16);
     for traversal in [Traversal::Dda, TEMPLATES[0]] {
         let s = RenderSettings {

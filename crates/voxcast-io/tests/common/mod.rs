@@ -1,30 +1,12 @@
-//! Shared by the integration tests: the data folder, the reference decode, scratch folders.
+//! Shared by the integration tests: the reference decode (`reference.json`), copies of
+//! dataset folders. The data folder and scratch folders come from `voxcast-testkit`.
 
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use sha2::{Digest, Sha256};
 use voxcast::volume::{Volume, VoxelData};
-use voxcast::Image;
-
-/// The shared data folder: `VOXCAST_DATA`, else `<workspace>/../shared/data`. `None` (with a
-/// notice) when it is absent, except under `CI=true`, where that fails the test.
-pub fn data_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("VOXCAST_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "CI=true but the datasets are missing at {}",
-        dir.display()
-    );
-    eprintln!("skipped: datasets not found at {} (set VOXCAST_DATA)", dir.display());
-    None
-}
 
 /// The record of `folder` in `reference.json`.
 pub fn reference(data: &Path, folder: &str) -> serde_json::Value {
@@ -139,14 +121,6 @@ pub fn fsum(values: &[f64]) -> f64 {
     hi
 }
 
-/// A fresh scratch folder for one test.
-pub fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("voxcast-io-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 /// Copies every file of `data/folder` into `to`.
 pub fn copy_folder(from: &Path, to: &Path) {
     for entry in std::fs::read_dir(from).unwrap() {
@@ -233,15 +207,4 @@ pub fn assert_close33(a: [[f64; 3]; 3], b: &serde_json::Value, tol: f64, what: &
             assert!((a[r][c] - b[r][c]).abs() <= tol, "{what}: {a:?} vs {b:?}");
         }
     }
-}
-
-/// Root-mean-square difference over the RGB channels (associated colour) of two images.
-pub fn rmse(a: &Image, b: &Image) -> f64 {
-    let sum: f64 = a
-        .pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| (*p - *q).truncate().length_squared() as f64)
-        .sum();
-    (sum / (3 * a.pixels().len()) as f64).sqrt()
 }

@@ -119,13 +119,3 @@ fn dechunk(mut data: &[u8]) -> Vec<u8> {
     }
     out
 }
-
-/// Decodes a PNG into 8-bit RGBA (or RGB) bytes with its size.
-pub fn decode_png(bytes: &[u8]) -> (Vec<u8>, u32, u32, png::ColorType) {
-    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
-    let mut reader = decoder.read_info().expect("a PNG");
-    let mut buf = vec![0; reader.output_buffer_size().expect("a size")];
-    let info = reader.next_frame(&mut buf).expect("a frame");
-    buf.truncate(info.buffer_size());
-    (buf, info.width, info.height, info.color_type)
-}

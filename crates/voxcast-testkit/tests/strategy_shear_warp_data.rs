@@ -5,10 +5,6 @@
 //! interpolated in the slice, then the warp) against the ray caster's trilinear
 //! post-classification.
 
-mod common;
-
-use common::{data_dir, rmse};
-
 use voxcast::camera::{Camera, Orbit};
 use voxcast::classify::{preset, ColorPoint, OpacityPoint, TransferFunction};
 use voxcast::render::shear_warp::Factorization;
@@ -16,6 +12,7 @@ use voxcast::render::{render, RenderSettings, Strategy};
 use voxcast::shade::BlinnPhong;
 use voxcast::Volume;
 use voxcast_io::{open_volume, RawOptions};
+use voxcast_testkit::{data_dir, psnr, rmse};
 
 /// Transparent below 110 (the tooth's background lies between 64 and 100), denser towards
 /// the enamel.
@@ -82,7 +79,7 @@ fn tooth_and_headsq_agree_with_ray_casting() {
         let line = format!(
             "{name} shaded {} view {view:?}: rmse {e:.4} psnr {:.1} dB (tolerance {tolerance})",
             shading.is_some(),
-            20.0 * (1.0 / e).log10()
+            psnr(e)
         );
         eprintln!("{line}");
         if e >= tolerance {

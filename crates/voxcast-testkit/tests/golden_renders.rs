@@ -1,12 +1,10 @@
 //! Golden images: every dataset of `../shared/data` opened by its reader and rendered (MIP and
-//! shaded DVR, 64×64, azimuth 30, elevation 20) must match the image committed in
-//! `tests/golden/` within 2/255 per channel (mean within 0.25/255). On a mismatch the actual
-//! image and a difference image are written beside the test's temporary folder and their
-//! paths printed. `VOXCAST_UPDATE_GOLDEN=1` rewrites the goldens.
+//! shaded DVR, 64×64, azimuth 30, elevation 20) must match the image committed in this
+//! crate's `tests/golden/` within 2/255 per channel (mean within 0.25/255). On a mismatch the
+//! actual image and a difference image are written beside the test's temporary folder and
+//! their paths printed. `VOXCAST_UPDATE_GOLDEN=1 cargo test -p voxcast-testkit --test
+//! golden_renders` rewrites the goldens.
 
-mod common;
-
-use common::data_dir;
 use std::path::{Path, PathBuf};
 
 use voxcast::camera::{Camera, Orbit};
@@ -16,6 +14,7 @@ use voxcast::shade::BlinnPhong;
 use voxcast::Image;
 use voxcast_io::png::{encode_png, BitDepth};
 use voxcast_io::{open_volume, RawOptions};
+use voxcast_testkit::{data_dir, decode_png};
 
 /// (golden name, path under the data folder, raw layout where the file has no header).
 fn datasets() -> Vec<(&'static str, &'static str, RawOptions)> {
@@ -54,15 +53,6 @@ fn frame(volume: &voxcast::Volume, mode: Mode) -> Image {
     render(volume, &camera, &tf, &settings).unwrap().0
 }
 
-fn decode(bytes: &[u8]) -> Vec<u8> {
-    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
-    let mut reader = decoder.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-    let info = reader.next_frame(&mut buf).unwrap();
-    buf.truncate(info.buffer_size());
-    buf
-}
-
 /// The per-channel difference, magnified 32×, as an RGB PNG of the frame's size.
 fn write_difference(path: &Path, diffs: &[u8]) {
     let file = std::fs::File::create(path).unwrap();
@@ -96,7 +86,7 @@ fn every_dataset_renders_like_its_golden_image() {
             let expected = std::fs::read(&golden).unwrap_or_else(|_| {
                 panic!("{} missing (VOXCAST_UPDATE_GOLDEN=1 writes it)", golden.display())
             });
-            let (a, e) = (decode(&actual), decode(&expected));
+            let (a, e) = (decode_png(&actual).1, decode_png(&expected).1);
             let diffs: Vec<u8> = a.iter().zip(&e).map(|(x, y)| x.abs_diff(*y)).collect();
             let max = diffs.iter().copied().max().unwrap_or(0);
             let mean = diffs.iter().map(|d| *d as f64).sum::<f64>() / diffs.len().max(1) as f64;

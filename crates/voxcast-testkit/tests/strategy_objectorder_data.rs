@@ -5,16 +5,13 @@
 //! Tolerances: RMSE over RGB on black, in [0, 1], against ray casting at step 0.5; each a little
 //! above the value measured (in [`TOLERANCES`]).
 
-mod common;
-
-use common::{data_dir, rmse};
-
 use voxcast::camera::{Camera, Orbit, Projection};
 use voxcast::classify::{preset, TransferFunction};
 use voxcast::render::{render, RenderSettings, Strategy};
 use voxcast::shade::BlinnPhong;
 use voxcast::Volume;
 use voxcast_io::{open_volume, RawOptions};
+use voxcast_testkit::{data_dir, example_tf, marschner_lobb, rmse};
 
 /// (dataset, strategy, [orthographic, perspective] RMSE tolerance); measured values beside.
 const TOLERANCES: [(&str, Strategy, [f64; 2]); 6] = [
@@ -41,13 +38,8 @@ fn dataset(data: &std::path::Path, name: &str) -> (Volume, TransferFunction) {
     let volume = open_volume(path.to_str().unwrap(), &RawOptions::default())
         .unwrap_or_else(|e| panic!("{name}: {e}"));
     let range = volume.value_range();
-    let tf = if name == "tooth" {
-        let tf_path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/tf/tooth.json");
-        let text = std::fs::read_to_string(tf_path).unwrap();
-        TransferFunction::from_json_str(&text, &range).unwrap()
-    } else {
-        preset("grey", &range).unwrap()
-    };
+    let tf =
+        if name == "tooth" { example_tf("tooth", &range) } else { preset("grey", &range).unwrap() };
     (volume, tf)
 }
 
@@ -91,7 +83,7 @@ fn object_order_strategies_agree_with_ray_casting_on_real_data() {
 /// Frame times of the object-order strategies next to ray casting (it prints, it checks
 /// nothing): az 30, el 20, 512×512, step 0.5, unshaded, five frames after one warm-up, the
 /// median. Run it in release:
-/// `cargo test --release -p voxcast-io --test strategy_objectorder_data -- --ignored --nocapture`.
+/// `cargo test --release -p voxcast-testkit --test strategy_objectorder_data -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn print_frame_times() {
@@ -99,15 +91,7 @@ fn print_frame_times() {
     if let Some(data) = data_dir() {
         scenes.push(("tooth".to_string(), dataset(&data, "tooth")));
     }
-    let ml =
-        voxcast::phantom::Phantom::MarschnerLobb.generate(256, voxcast::VoxelType::U8).unwrap();
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/tf/marschner-lobb.json"
-    ))
-    .unwrap();
-    let tf = TransferFunction::from_json_str(&text, &ml.value_range()).unwrap();
-    scenes.push(("marschner-lobb:256:u8".to_string(), (ml, tf)));
+    scenes.push(("marschner-lobb:256:u8".to_string(), marschner_lobb(256, voxcast::VoxelType::U8)));
     for (name, (volume, tf)) in &scenes {
         let orbit = Orbit { azimuth: 30.0, elevation: 20.0, ..Orbit::default() };
         let camera = Camera::orbit(volume.geometry(), &orbit, 512, 512).unwrap();

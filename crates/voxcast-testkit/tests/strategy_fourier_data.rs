@@ -5,26 +5,12 @@
 //! little above the errors measured; see `render::fourier` for where the difference comes
 //! from.
 
-mod common;
-
-use common::data_dir;
-
 use voxcast::camera::{AxisView, Camera, Orbit};
 use voxcast::classify::TransferFunction;
 use voxcast::render::fourier::FourierVolume;
 use voxcast::render::{render, Mode, RenderSettings, Strategy};
-use voxcast::Image;
 use voxcast_io::{open_volume, RawOptions};
-
-fn rmse(a: &Image, b: &Image) -> f64 {
-    let sum: f64 =
-        a.pixels().iter().zip(b.pixels()).map(|(p, q)| ((p.x - q.x) as f64).powi(2)).sum();
-    (sum / a.pixels().len() as f64).sqrt()
-}
-
-fn max_difference(a: &Image, b: &Image) -> f64 {
-    a.pixels().iter().zip(b.pixels()).map(|(p, q)| (p.x - q.x).abs() as f64).fold(0.0, f64::max)
-}
+use voxcast_testkit::{data_dir, grey_max_difference, grey_rmse, psnr};
 
 /// (name, file, RMSE tolerance, max tolerance) per view: axis z, then oblique.
 type Case = (&'static str, &'static str, [f64; 2], [f64; 2]);
@@ -61,9 +47,9 @@ fn average_matches_ray_casting_on_real_data() {
             let (f, _) = fourier.project(camera, &tf, &settings(Strategy::Fourier, 0.5)).unwrap();
             let (r, _) =
                 render(&volume, camera, &tf, &settings(Strategy::default(), 0.25)).unwrap();
-            let (e, m) = (rmse(&f, &r), max_difference(&f, &r));
-            let psnr = -20.0 * e.log10();
-            report.push(format!("{name} {view}: RMSE {e:.2e} (PSNR {psnr:.1} dB), max {m:.2e}"));
+            let (e, m) = (grey_rmse(&f, &r), grey_max_difference(&f, &r));
+            let db = psnr(e);
+            report.push(format!("{name} {view}: RMSE {e:.2e} (PSNR {db:.1} dB), max {m:.2e}"));
             if e > rmse_tol[v] || m > max_tol[v] {
                 failures.push(format!("{name} {view}: RMSE {e:.2e} max {m:.2e}"));
             }
