@@ -16,7 +16,8 @@ use voxcast::render::{
 };
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
-use voxcast::{Image, Volume, VoxelType};
+use voxcast::{Volume, VoxelType};
+use voxcast_testkit::bits;
 
 /// What each strategy renders, as its module documentation states it.
 fn expected_support(strategy: StrategyKind, feature: Feature) -> bool {
@@ -140,10 +141,6 @@ fn with_feature(
         }
     }
     Some((s, projection))
-}
-
-fn bits(image: &Image) -> Vec<[u32; 4]> {
-    image.pixels().iter().map(|p| p.to_array().map(f32::to_bits)).collect()
 }
 
 #[test]
