@@ -38,32 +38,38 @@ impl std::str::FromStr for Size {
     }
 }
 
-/// `N` comma-separated values of `T`; `what` words the error.
-fn list<T: std::str::FromStr, const N: usize>(s: &str, what: &str) -> Result<[T; N], String> {
+/// `N` values of `T` separated by any of `separators`; `what` words the error.
+fn list<T: std::str::FromStr, const N: usize>(
+    s: &str,
+    separators: &[char],
+    what: &str,
+) -> Result<[T; N], String> {
     let bad = || format!("'{s}' must be {what}");
-    let values: Vec<T> =
-        s.split(',').map(|x| x.trim().parse().map_err(|_| bad())).collect::<Result<_, _>>()?;
+    let values: Vec<T> = s
+        .split(separators)
+        .map(|x| x.trim().parse().map_err(|_| bad()))
+        .collect::<Result<_, _>>()?;
     values.try_into().map_err(|_| bad())
 }
 
-/// `X,Y,Z`, whole numbers.
+/// `X,Y,Z` (or `XxYxZ`), whole numbers.
 pub fn usize3(s: &str) -> Result<[usize; 3], String> {
-    list(s, "three whole numbers X,Y,Z")
+    list(s, &[',', 'x'], "three whole numbers X,Y,Z")
 }
 
 /// `a,b,c`.
 pub fn f64x3(s: &str) -> Result<[f64; 3], String> {
-    list(s, "three numbers a,b,c")
+    list(s, &[','], "three numbers a,b,c")
 }
 
 /// `a,b`.
 pub fn f64x2(s: &str) -> Result<[f64; 2], String> {
-    list(s, "two numbers a,b")
+    list(s, &[','], "two numbers a,b")
 }
 
 /// Six numbers.
 pub fn f64x6(s: &str) -> Result<[f64; 6], String> {
-    list(s, "six numbers")
+    list(s, &[','], "six numbers")
 }
 
 /// `on|true|yes|1` or `off|false|no|0`.
@@ -85,6 +91,7 @@ mod tests {
         assert_eq!(Size(3, 4).to_string(), "3x4");
         assert!("12".parse::<Size>().unwrap_err().contains("WxH"));
         assert_eq!(usize3("1, 2,3"), Ok([1, 2, 3]));
+        assert_eq!(usize3("64x64x32"), Ok([64, 64, 32]));
         assert!(usize3("1,2").unwrap_err().contains("three whole numbers"));
         assert_eq!(f64x2("-0.5,1"), Ok([-0.5, 1.0]));
         assert!(f64x6("1,2,3").is_err());

@@ -13,9 +13,9 @@ pub mod image;
 pub mod mesh;
 pub mod phantom;
 pub mod render;
+pub mod reslice;
 pub mod sample;
 pub mod shade;
-pub mod slice;
 pub mod volume;
 
 pub use camera::{AxisView, Camera, Orbit, ParallelGrid, Projection, Projector};

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 use voxcast::composite::Background;
-use voxcast::slice::{extract_slice, SliceAxis, SliceError, SliceOptions, SlicePlane};
+use voxcast::reslice::{extract_slice, SliceAxis, SliceError, SliceOptions, SlicePlane};
 use voxcast::volume::{Geometry, VoxelType};
 use voxcast::{TransferFunction, Volume};
 

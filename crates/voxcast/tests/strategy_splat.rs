@@ -11,7 +11,7 @@ use glam::DVec3;
 use voxcast::camera::{AxisView, Camera, Orbit, Projection};
 use voxcast::classify::{ColorPoint, GradientOpacity, OpacityPoint, TransferFunction};
 use voxcast::phantom::Phantom;
-use voxcast::render::slicing::stack_axis;
+use voxcast::render::texture_slicing::stack_axis;
 use voxcast::render::{
     render, Classification, Clip, CropBox, Mode, Order, Plane, RenderError, RenderSettings,
     Strategy, StrategyKind,

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use voxcast::mesh::{marching_cubes, Boundary, IsoOptions};
 use voxcast_io::mesh::{write_mesh, MeshFormat};
 
-use super::slice::VolumeInput;
+use super::input::VolumeInput;
 
 /// Arguments of `voxcast isosurface`.
 #[derive(Debug, Args)]

@@ -4,6 +4,7 @@ pub mod bench;
 pub mod compare;
 pub mod convert;
 pub mod info;
+pub mod input;
 pub mod isosurface;
 pub mod phantom;
 pub mod render;

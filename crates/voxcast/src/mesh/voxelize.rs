@@ -84,7 +84,7 @@ pub fn grid_for(mesh: &TriangleMesh, o: &VoxelizeOptions) -> Result<Geometry, Me
     let inner = o.dims as i64 - 1 - 2 * o.padding as i64;
     if inner < 1 {
         return Err(MeshError::BadRequest(format!(
-            "--dims {} leaves no room inside a padding of {} voxels",
+            "{} voxels per axis leave no room inside a padding of {} voxels",
             o.dims, o.padding
         )));
     }

@@ -3,7 +3,7 @@
 //!
 //! [`render`] checks the settings, then the CPU [`Renderer`] dispatches on [`Strategy`]: ray
 //! casting ([`raycast`], image order, with a choice of [`Traversal`]), splatting
-//! ([`splat`]), texture slicing ([`slicing`]), shear-warp ([`shear_warp`]) and Fourier
+//! ([`splat`]), texture slicing ([`texture_slicing`]), shear-warp ([`shear_warp`]) and Fourier
 //! projection ([`fourier`]). Every strategy starts from one [`FrameContext`]. User choices
 //! (voxel type, filter, mode, order) are enums matched once per frame into generic loops,
 //! so the per-sample code is monomorphised.
@@ -24,10 +24,10 @@ mod renderer;
 mod settings;
 pub mod shear_warp;
 mod skip;
-pub mod slicing;
 pub mod splat;
 mod strategy;
 mod template;
+pub mod texture_slicing;
 
 pub use capability::{Feature, Unsupported};
 pub use clip::{Clip, ClipError, CropBox, Plane};

@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 
 use super::capability::{self, Unsupported};
 use super::context::FrameContext;
-use super::{fourier, raycast, shear_warp, slicing, splat, RenderError, RenderSettings};
+use super::{fourier, raycast, shear_warp, splat, texture_slicing, RenderError, RenderSettings};
 use super::{RenderStats, Strategy};
 use crate::camera::Camera;
 use crate::classify::TransferFunction;
@@ -45,8 +45,8 @@ impl Renderer for Cpu {
         match frame.settings.strategy {
             Strategy::RayCast(_) => raycast::render_frame(frame),
             Strategy::Splat => splat::render(frame),
-            Strategy::Slice2d => slicing::render_2d(frame),
-            Strategy::Slice3d => slicing::render_3d(frame),
+            Strategy::Slice2d => texture_slicing::render_2d(frame),
+            Strategy::Slice3d => texture_slicing::render_3d(frame),
             Strategy::ShearWarp => shear_warp::render(frame),
             Strategy::Fourier => fourier::render(frame),
         }

@@ -11,7 +11,7 @@
 //! ray) for a perspective one.
 //!
 //! **Sheets.** The voxels are visited in sheets, the slices perpendicular to the stack axis
-//! ([`super::slicing::stack_axis`], the principal axis of the view), front to back. Within a
+//! ([`super::texture_slicing::stack_axis`], the principal axis of the view), front to back. Within a
 //! sheet the footprints add into a sheet buffer (associated colour `Σ w·α'·C` and opacity
 //! `Σ w·α'`, w the footprint weight); each finished sheet is composited over the image
 //! ("over", front to back, [`FrontToBack`]), so the kernels of different sheets never mix
@@ -59,7 +59,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub use footprint::{FootprintTable, KERNEL_RADIUS, KERNEL_SIGMA};
 
 use super::integrate::{StartCompositor, WorldGradient};
-use super::slicing::{render_tiles, stack_axis, TileRect};
+use super::texture_slicing::{render_tiles, stack_axis, TileRect};
 use super::StrategyKind;
 use super::{FrameContext, Limitation, Order, RenderError, RenderSettings, RenderStats};
 use crate::classify::lut::{corrected_opacity, TransferLut};

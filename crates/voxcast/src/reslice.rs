@@ -1,4 +1,7 @@
-//! Slices: a plane through the volume, trilinearly interpolated onto a 2D grid of pixels.
+//! Reslicing: one plane through the volume, trilinearly interpolated onto a 2D grid of pixels
+//! (what `voxcast slice` writes; VTK calls it reslicing). Not to be confused with `Mode::Slice`,
+//! the plane shown in its 3D place in a rendered frame, nor with the texture-slicing
+//! strategies (slice2d, slice3d).
 //!
 //! Two kinds of plane ([`SlicePlane`]):
 //! - **Axis**: voxel plane `index` across `axis`, in array order as the axis views
@@ -124,7 +127,7 @@ pub enum SliceError {
     #[error("pixel spacing {0} must be finite and positive")]
     BadSpacing(f64),
     /// A pixel spacing for an axis slice.
-    #[error("a pixel spacing applies to oblique planes only (axis slices take --size)")]
+    #[error("a pixel spacing applies to oblique planes only (axis slices take an image size)")]
     SpacingOnAxisSlice,
     /// A window that is not finite and positive, or a level that is not finite.
     #[error("window {window} must be finite and positive and level {level} finite")]
