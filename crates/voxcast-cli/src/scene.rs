@@ -81,6 +81,7 @@ fn flag(feature: Feature) -> String {
         Feature::Perspective => "--projection perspective".into(),
         Feature::Traversal(t) => format!("--traversal {t}"),
         Feature::AdaptiveStep => "--adaptive-step".into(),
+        Feature::Bricks => "--bricks on".into(),
     }
 }
 

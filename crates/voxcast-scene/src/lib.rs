@@ -126,6 +126,15 @@ pub struct Scene {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ray_packets: Option<bool>,
 
+    /// Ray casting brick by brick, the partial images composited in visibility order (the same image; for tests and volumes split into parts), on or off [default: off, on with --brick]
+    #[cfg_attr(feature = "clap", arg(long, num_args = 0..=1, default_missing_value = "true", value_parser = parse::on_off, help_heading = "Large data"))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bricks: Option<bool>,
+    /// Brick side in cells, at least 1 [default: 256]
+    #[cfg_attr(feature = "clap", arg(long, help_heading = "Large data"))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub brick: Option<usize>,
+
     /// LMIP: the threshold a local maximum must rise above (data units) [default: 0]
     #[cfg_attr(feature = "clap", arg(long, allow_hyphen_values = true))]
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -220,6 +229,10 @@ pub struct Scene {
     #[cfg_attr(feature = "clap", arg(long, value_parser = parse::f64x2, allow_hyphen_values = true, help_heading = "Camera"))]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pan: Option<[f64; 2]>,
+    /// Orbit: move the camera to 1/F of its distance from the focal point, the view angle kept (VTK's Dolly; above about 3 a perspective eye is inside the volume) [default: 1]
+    #[cfg_attr(feature = "clap", arg(long, help_heading = "Camera"))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dolly: Option<f64>,
     /// orthographic or perspective [default: orthographic]
     #[cfg_attr(feature = "clap", arg(long, help_heading = "Camera"))]
     #[serde(skip_serializing_if = "Option::is_none")]

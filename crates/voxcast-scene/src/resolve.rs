@@ -8,9 +8,9 @@ use glam::DVec3;
 use voxcast::camera::{AxisView, Camera, Orbit, Projection};
 use voxcast::classify::{preset, TransferFunction, TransferFunction2d};
 use voxcast::render::{capability, Classification, Clip, Mode, ModeKind, Plane, RayCasting};
-use voxcast::render::{RenderSettings, Strategy, StrategyKind};
+use voxcast::render::{Bricking, RenderSettings, Strategy, StrategyKind};
 use voxcast::shade::BlinnPhong;
-use voxcast::volume::{Geometry, ValueRange};
+use voxcast::volume::{Geometry, ValueRange, DEFAULT_BRICK};
 use voxcast::Volume;
 
 use crate::{Scene, SceneError, Size, SCENE_VERSION};
@@ -158,6 +158,8 @@ impl Scene {
             ("empty-space-skipping", self.empty_space_skipping.is_some()),
             ("adaptive-step", self.adaptive_step.is_some()),
             ("ray-packets", self.ray_packets.is_some()),
+            ("bricks", self.bricks.is_some()),
+            ("brick", self.brick.is_some()),
         ];
         if kind != StrategyKind::RayCast {
             if let Some((key, _)) = ray_keys.into_iter().find(|(_, set)| *set) {
@@ -171,7 +173,14 @@ impl Scene {
             empty_space_skipping: self.empty_space_skipping.unwrap_or(d.empty_space_skipping),
             adaptive_step: self.adaptive_step.unwrap_or(d.adaptive_step),
             ray_packets: self.ray_packets.unwrap_or(d.ray_packets),
+            bricks: self.bricking(),
         }))
+    }
+
+    /// The brick path: on with `bricks`, or with a `brick` size unless `bricks` is off.
+    fn bricking(&self) -> Option<Bricking> {
+        let on = self.bricks.unwrap_or(self.brick.is_some());
+        on.then(|| Bricking { size: self.brick.unwrap_or(DEFAULT_BRICK), tint: false })
     }
 
     /// Blinn–Phong from the coefficients (their defaults where absent); coefficients
@@ -241,6 +250,7 @@ impl Scene {
                 ("zoom", self.zoom.is_some()),
                 ("fov", self.fov.is_some()),
                 ("pan", self.pan.is_some()),
+                ("dolly", self.dolly.is_some()),
                 ("projection perspective", self.projection == Some(Projection::Perspective)),
             ];
             if let Some((key, _)) = orbit_keys.into_iter().find(|(_, set)| *set) {
@@ -257,6 +267,7 @@ impl Scene {
             fov: self.fov.unwrap_or(d.fov),
             projection: self.projection.unwrap_or(d.projection),
             pan: self.pan.unwrap_or(d.pan),
+            dolly: self.dolly.unwrap_or(d.dolly),
         }))
     }
 
@@ -307,6 +318,8 @@ impl Scene {
             out.empty_space_skipping = Some(r.empty_space_skipping);
             out.adaptive_step = Some(r.adaptive_step);
             out.ray_packets = Some(r.ray_packets);
+            out.bricks = Some(r.bricks.is_some());
+            out.brick = r.bricks.map(|b| b.size);
         }
         out.shading = Some(s.shading.is_some());
         if let Some(sh) = s.shading {
@@ -318,6 +331,7 @@ impl Scene {
             (out.azimuth, out.elevation, out.roll) =
                 (Some(o.azimuth), Some(o.elevation), Some(o.roll));
             (out.zoom, out.fov, out.pan) = (Some(o.zoom), Some(o.fov), Some(o.pan));
+            out.dolly = Some(o.dolly);
             out.projection = Some(o.projection);
         }
         out.background = Some(s.background);

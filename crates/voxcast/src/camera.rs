@@ -31,6 +31,9 @@ pub enum CameraError {
     /// Width or height is zero or above [`MAX_IMAGE_SIDE`].
     #[error("image size {0}x{1} must be between 1x1 and {MAX_IMAGE_SIDE}x{MAX_IMAGE_SIDE}")]
     BadSize(usize, usize),
+    /// Dolly is not a positive finite number up to [`MAX_DOLLY`].
+    #[error("dolly {0} must be positive and at most {MAX_DOLLY}")]
+    BadDolly(f64),
     /// Zoom is not a positive finite number.
     #[error("zoom {0} must be positive")]
     BadZoom(f64),
@@ -44,6 +47,9 @@ pub enum CameraError {
     #[error("pan {0:?} must be finite and within ±{MAX_PAN} radii")]
     BadPan([f64; 2]),
 }
+
+/// The largest dolly: the eye no nearer the focal point than a thousandth of its distance.
+pub const MAX_DOLLY: f64 = 1000.0;
 
 /// The largest pan, in bounding radii.
 pub const MAX_PAN: f64 = 100.0;
@@ -130,6 +136,11 @@ pub struct Orbit {
     /// Pan: the focal point moved along the camera's right and up axes, in bounding-sphere
     /// radii (so `[0.5, 0]` moves the view half a radius to the right).
     pub pan: [f64; 2],
+    /// Dolly (VTK's `Dolly`): the camera moves towards the focal point to 1/dolly of its
+    /// distance, the view angle kept, so a dolly above about 3 puts a perspective eye inside
+    /// the volume (fly-throughs); an orthographic image keeps its extent, its rays starting
+    /// nearer (what lies behind their start is not seen).
+    pub dolly: f64,
 }
 
 impl Default for Orbit {
@@ -142,6 +153,7 @@ impl Default for Orbit {
             fov: 30.0,
             projection: Projection::Orthographic,
             pan: [0.0, 0.0],
+            dolly: 1.0,
         }
     }
 }
@@ -430,6 +442,9 @@ impl Camera {
         if !(orbit.zoom.is_finite() && orbit.zoom > 0.0) {
             return Err(CameraError::BadZoom(orbit.zoom));
         }
+        if !(orbit.dolly.is_finite() && orbit.dolly > 0.0 && orbit.dolly <= MAX_DOLLY) {
+            return Err(CameraError::BadDolly(orbit.dolly));
+        }
         if !(orbit.fov > 0.0 && orbit.fov < 180.0) {
             return Err(CameraError::BadFov(orbit.fov));
         }
@@ -451,13 +466,13 @@ impl Camera {
                 let du = right * (2.0 * half_w / width as f64);
                 let dv = -up * (2.0 * half_h / height as f64);
                 // Rays start well behind the volume so that t ≥ 0 covers it.
-                let start = focal - forward * (3.0 * radius);
+                let start = focal - forward * (3.0 * radius / orbit.dolly);
                 let corner = start - right * half_w + up * half_h + 0.5 * du + 0.5 * dv;
                 Kind::Parallel { corner, du, dv, dir: forward }
             }
             Projection::Perspective => {
                 let half_angle = (orbit.fov * 0.5).to_radians();
-                let distance = radius / half_angle.sin();
+                let distance = radius / half_angle.sin() / orbit.dolly;
                 let eye = focal - forward * distance;
                 // The image plane through the focal point, narrowed by the zoom.
                 let half_h = distance * (half_angle.tan() / orbit.zoom);

@@ -210,6 +210,12 @@ pub trait Reducer {
         let _ = range;
         0.0
     }
+    /// The state as a brick's partial-image pixel, for the compositing of partial images
+    /// ([`crate::render::bricks`]): the value in x (NaN for no sample) unless the reducer
+    /// says otherwise.
+    fn partial(&self) -> Vec4 {
+        Vec4::new(self.value().unwrap_or(f32::NAN), 0.0, 0.0, 0.0)
+    }
 }
 
 /// Which extreme of the values an order-free reducer keeps.
@@ -305,6 +311,132 @@ impl Reducer for Mean {
     }
     fn value(&self) -> Option<f32> {
         (self.count > 0).then(|| (self.sum / self.count as f64) as f32)
+    }
+    /// The sum split into two f32 (high, low: together within 2⁻⁴⁸ of the f64 sum) and the
+    /// count.
+    fn partial(&self) -> Vec4 {
+        let high = self.sum as f32;
+        let low = (self.sum - high as f64) as f32;
+        Vec4::new(high, low, self.count as f32, 0.0)
+    }
+}
+
+impl Mean {
+    /// The mean of partial sums and counts, as [`Mean::partial`] writes them.
+    pub(crate) fn of_parts(parts: impl Iterator<Item = Vec4>) -> Option<f32> {
+        let (mut sum, mut count) = (0.0f64, 0.0f64);
+        for p in parts {
+            sum += p.x as f64 + p.y as f64;
+            count += p.z as f64;
+        }
+        (count > 0.0).then(|| (sum / count) as f32)
+    }
+}
+
+/// One brick's share of a local MIP ([`LocalMaximum`]), from its samples in ray order (the
+/// sample just before its first, owned by the brick in front, included where there is
+/// one): enough to find the first local maximum above the threshold across bricks exactly
+/// ([`LocalMaximumPart::resolve`]).
+#[derive(Debug, Clone, Copy)]
+pub struct LocalMaximumPart {
+    threshold: f32,
+    /// The sample before the first fall (`v_k < v_{k−1}`): what the ray finds here when a
+    /// brick in front already rose above the threshold.
+    fall: f32,
+    /// The first local maximum above the threshold of this brick's samples alone.
+    found: f32,
+    max: f32,
+    previous: f32,
+    above: bool,
+}
+
+impl Reducer for LocalMaximumPart {
+    fn start(threshold: f32) -> Self {
+        LocalMaximumPart {
+            threshold,
+            fall: f32::NAN,
+            found: f32::NAN,
+            max: f32::NEG_INFINITY,
+            previous: f32::NEG_INFINITY,
+            above: false,
+        }
+    }
+    #[inline(always)]
+    fn add(&mut self, value: f32) -> ControlFlow<()> {
+        if value < self.previous {
+            if self.fall.is_nan() {
+                self.fall = self.previous;
+            }
+            if self.above {
+                self.found = self.previous;
+                return ControlFlow::Break(());
+            }
+        }
+        self.above |= value > self.threshold;
+        self.max = self.max.max(value);
+        self.previous = value;
+        ControlFlow::Continue(())
+    }
+    fn value(&self) -> Option<f32> {
+        (self.max != f32::NEG_INFINITY).then_some(self.max)
+    }
+    /// (the first fall, the local maximum found, the largest value, the last value); NaN
+    /// for none, the largest −∞ where no sample was taken.
+    fn partial(&self) -> Vec4 {
+        let last = if self.max == f32::NEG_INFINITY { f32::NAN } else { self.previous };
+        Vec4::new(self.fall, self.found, self.max, last)
+    }
+}
+
+/// The value of a ray from its bricks' [`LocalMaximumPart`]s taken in visibility order,
+/// as [`LocalMaximum`] finds it from all the samples: the first brick's own local maximum
+/// while no brick in front rose above the threshold, else the first fall after it.
+#[derive(Debug, Clone, Copy)]
+pub struct LocalMaximumParts {
+    threshold: f32,
+    above: bool,
+    max: f32,
+    last: f32,
+    found: Option<f32>,
+}
+
+impl LocalMaximumParts {
+    /// No brick yet.
+    pub fn new(threshold: f32) -> Self {
+        LocalMaximumParts {
+            threshold,
+            above: false,
+            max: f32::NEG_INFINITY,
+            last: f32::NAN,
+            found: None,
+        }
+    }
+
+    /// Takes the partial of the next brick along the ray ([`LocalMaximumPart::partial`]).
+    pub fn add(&mut self, part: Vec4) {
+        if self.found.is_some() {
+            return;
+        }
+        let (fall, found, max, last) = (part.x, part.y, part.z, part.w);
+        if self.above && !fall.is_nan() {
+            self.found = Some(fall);
+        } else if !self.above && !found.is_nan() {
+            self.found = Some(found);
+        } else {
+            // A brick's largest value above the threshold means one of its samples is.
+            self.above |= max > self.threshold;
+            self.max = self.max.max(max);
+            if !last.is_nan() {
+                self.last = last;
+            }
+        }
+    }
+
+    /// The ray's value; `None` where no brick took a sample.
+    pub fn value(&self) -> Option<f32> {
+        self.found
+            .or(self.above.then_some(self.last))
+            .or((self.max != f32::NEG_INFINITY).then_some(self.max))
     }
 }
 

@@ -11,8 +11,9 @@ use voxcast::camera::{Camera, Orbit, Projection};
 use voxcast::classify::{TransferFunction, TransferFunction2d, Widget};
 use voxcast::phantom::Phantom;
 use voxcast::render::{
-    render, Classification, Clip, Connectivity, CropBox, Feature, IsoSurface, Mode, ModeKind,
-    Order, Plane, RenderError, RenderSettings, Strategy, StrategyKind, Traversal, Unsupported,
+    render, Bricking, Classification, Clip, Connectivity, CropBox, Feature, IsoSurface, Mode,
+    ModeKind, Order, Plane, RenderError, RenderSettings, Strategy, StrategyKind, Traversal,
+    Unsupported,
 };
 use voxcast::sample::Filter;
 use voxcast::shade::BlinnPhong;
@@ -139,6 +140,11 @@ fn with_feature(
             ray.adaptive_step = true;
             s.strategy = Strategy::RayCast(ray);
         }
+        Feature::Bricks => {
+            let Strategy::RayCast(mut ray) = s.strategy else { return None };
+            ray.bricks = Some(Bricking { size: 7, tint: false });
+            s.strategy = Strategy::RayCast(ray);
+        }
     }
     Some((s, projection))
 }
@@ -184,8 +190,10 @@ fn every_refused_pair_is_refused_and_every_accepted_one_renders() {
                 (Ok((image, stats)), None) => {
                     assert!(stats.rays > 0, "{what}");
                     // Back to front gives the front-to-back image (termination off), and the
-                    // order of a projection is immaterial; every other option shows.
-                    if feature != Feature::BackToFront && !matches!(feature, Feature::Mode(_)) {
+                    // order of a projection is immaterial, bricks give the same image; every
+                    // other option shows.
+                    let same = [Feature::BackToFront, Feature::Bricks];
+                    if !same.contains(&feature) && !matches!(feature, Feature::Mode(_)) {
                         assert!(bits(&image) != bits(&reference), "{what}: accepted but no effect");
                     }
                     accepted += 1;
@@ -214,6 +222,7 @@ fn pairs_that_exclude_each_other_are_refused() {
     let template = Traversal::Template(Connectivity::Eighteen);
     let pre = Mode::Dvr(Classification::PreIntegrated);
     let shaded = Some(BlinnPhong::default());
+    let bricks = Bricking { size: 7, tint: false };
     let mut cases: Vec<(RenderSettings, Projection, Feature, Feature)> = vec![
         (
             RenderSettings { mode: pre.clone(), ..adaptive.clone() },
@@ -238,6 +247,27 @@ fn pairs_that_exclude_each_other_are_refused() {
             Projection::Perspective,
             Feature::Perspective,
             Feature::Traversal(template),
+        ),
+        (
+            adaptive.clone().with_ray_casting(|r| r.bricks = Some(bricks)),
+            Projection::Orthographic,
+            Feature::Bricks,
+            Feature::AdaptiveStep,
+        ),
+        (
+            dda.clone().with_ray_casting(|r| r.bricks = Some(bricks)),
+            Projection::Orthographic,
+            Feature::Bricks,
+            Feature::Traversal(Traversal::Dda),
+        ),
+        (
+            RenderSettings {
+                mode: mode(ModeKind::Slice, &volume),
+                ..ray(&|r| r.bricks = Some(bricks))
+            },
+            Projection::Orthographic,
+            Feature::Bricks,
+            Feature::Mode(ModeKind::Slice),
         ),
     ];
     for &kind in ModeKind::ALL {

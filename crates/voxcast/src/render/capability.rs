@@ -44,6 +44,8 @@ pub enum Feature {
     Traversal(Traversal),
     /// Ray casting's adaptive step.
     AdaptiveStep,
+    /// Ray casting brick by brick, the partial images composited ([`super::bricks`]).
+    Bricks,
 }
 
 impl Feature {
@@ -65,6 +67,7 @@ impl Feature {
                 Feature::Clipping,
                 Feature::Perspective,
                 Feature::AdaptiveStep,
+                Feature::Bricks,
             ])
             .chain(traversals)
             .collect()
@@ -85,6 +88,7 @@ impl fmt::Display for Feature {
             Feature::Perspective => f.write_str("perspective cameras"),
             Feature::Traversal(t) => write!(f, "the {t} traversal"),
             Feature::AdaptiveStep => f.write_str("the adaptive step"),
+            Feature::Bricks => f.write_str("rendering by bricks"),
         }
     }
 }
@@ -120,7 +124,7 @@ impl StrategyKind {
         match (self, feature) {
             (S::RayCast, _) => true,
             // Ray casting's own options exist only under ray casting.
-            (_, F::Traversal(_) | F::AdaptiveStep) => false,
+            (_, F::Traversal(_) | F::AdaptiveStep | F::Bricks) => false,
             (S::Splat, F::Mode(M::Dvr) | F::Shading | F::BackToFront | F::Perspective) => true,
             (S::Splat, _) => false,
             (S::Slice2d | S::Slice3d, F::Mode(m)) => !matches!(m, M::Iso | M::Slice),
@@ -138,7 +142,8 @@ impl StrategyKind {
 /// True when `option` cannot be rendered together with `with`, whatever the strategy:
 /// shading lights DVR and isosurfaces only; the adaptive step is for post-classified or 2D
 /// DVR with uniform steps; pre-integration bakes slabs of one length, so it needs uniform
-/// steps; ray templates are orthographic. (Jitter in slice mode and the order of the
+/// steps; ray templates are orthographic; bricks share out the uniform lattice's samples
+/// (no other traversal, no adaptive step) and have no slice mode. (Jitter in slice mode and the order of the
 /// order-free projections are accepted: they cannot change those images.)
 pub fn excludes(option: Feature, with: Feature) -> bool {
     use Feature as F;
@@ -148,6 +153,8 @@ pub fn excludes(option: Feature, with: Feature) -> bool {
         (F::AdaptiveStep, F::PreIntegration | F::Traversal(_)) => true,
         (F::PreIntegration, F::Traversal(_)) => true,
         (F::Perspective, F::Traversal(Traversal::Template(_))) => true,
+        // Bricks take the uniform lattice's samples; a slice is one sample per ray.
+        (F::Bricks, F::Traversal(_) | F::AdaptiveStep | F::Mode(ModeKind::Slice)) => true,
         _ => false,
     }
 }
@@ -177,6 +184,9 @@ pub fn features(settings: &RenderSettings, camera: Option<&Camera>) -> Vec<Featu
         }
         if ray.adaptive_step {
             used.push(Feature::AdaptiveStep);
+        }
+        if ray.bricks.is_some() {
+            used.push(Feature::Bricks);
         }
     }
     used

@@ -254,6 +254,9 @@ pub(crate) struct Projection<'a, R> {
     pub background: Background,
     /// The LMIP threshold (ignored by the other reducers).
     pub threshold: f32,
+    /// A brick's partial image: the reducer's state as a pixel ([`Reducer::partial`]), not
+    /// its value through the TF.
+    pub partial: bool,
     pub reducer: PhantomData<fn() -> R>,
 }
 
@@ -270,6 +273,9 @@ impl<R: Reducer> Integrator for Projection<'_, R> {
     }
 
     fn finish(&self, reducer: R) -> Vec4 {
+        if self.partial {
+            return reducer.partial();
+        }
         show_value(self.lut, reducer.value(), self.background)
     }
 

@@ -9,6 +9,7 @@
 //! so the per-sample code is monomorphised.
 
 mod base_plane;
+pub mod bricks;
 pub mod capability;
 pub mod clip;
 mod context;
@@ -29,6 +30,7 @@ mod strategy;
 mod template;
 pub mod texture_slicing;
 
+pub use bricks::Bricking;
 pub use capability::{Feature, Unsupported};
 pub use clip::{Clip, ClipError, CropBox, Plane};
 pub use context::{FrameContext, FrameTables};

@@ -11,6 +11,7 @@ use rayon::prelude::*;
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use super::bricks::Window;
 use super::clip::{Clip, Plane};
 use super::context::{FrameContext, FrameTables};
 use super::integrate::{
@@ -23,7 +24,8 @@ use super::{Classification, Mode, Order, RayCasting, RenderError, RenderSettings
 use crate::camera::{Camera, Ray};
 use crate::classify::lut::TransferLut;
 use crate::composite::{
-    BackToFront, Extreme, FrontToBack, LocalMaximum, Maximum, Mean, Minimum, Reducer,
+    BackToFront, Extreme, FrontToBack, LocalMaximum, LocalMaximumPart, Maximum, Mean, Minimum,
+    Reducer,
 };
 use crate::image::Image;
 use crate::sample::{Filter, Nearest, Sampler, Trilinear, VoxelGrid};
@@ -82,11 +84,44 @@ pub(super) fn render_lattice(context: &FrameContext<'_>, lattice: Lattice) -> Re
         macrocells: (ray.empty_space_skipping || ray.adaptive_step)
             .then(|| context.volume.macrocells()),
         lattice,
+        window: None,
     };
     if let Some(rendered) = super::packet::try_render(&frame) {
         return rendered;
     }
     with_voxels!(context.volume.data(), v => frame.with_filter(VoxelGrid::new(v, geometry)))
+}
+
+/// One brick's partial image: the samples of the whole volume's rays that `window`'s brick
+/// owns, taken from `brick` (its voxels with their ghosts), each pixel as the mode's partial
+/// ([`super::bricks`]). `context` is the whole volume's (its tables, value range and
+/// gradient threshold); `settings` its settings with a transparent background.
+pub(super) fn render_window(
+    context: &FrameContext<'_>,
+    settings: &RenderSettings,
+    tables: &FrameTables,
+    brick: &Volume,
+    window: &Window,
+) -> Rendered {
+    let ray = settings.strategy.ray_casting().unwrap_or_default();
+    let space = RaySpace::new(context.geometry(), context.step, &settings.clip);
+    let hits = hit_box(context.camera, &space);
+    let frame = Frame {
+        context,
+        camera: context.camera,
+        space,
+        hits,
+        settings,
+        ray,
+        volume: brick,
+        tables,
+        lut: &tables.lut,
+        cancel: context.cancel,
+        macrocells: (ray.empty_space_skipping || ray.adaptive_step).then(|| brick.macrocells()),
+        lattice: Lattice::ALL,
+        window: Some(window),
+    };
+    with_voxels!(brick.data(), v => frame.with_filter(VoxelGrid::new(v, brick.geometry())))
 }
 
 /// Orthographic views: the box of pixel coordinates outside which every ray misses the
@@ -116,6 +151,8 @@ pub(super) struct Frame<'a> {
     pub macrocells: Option<Arc<Macrocells>>,
     /// The pixels to render (progressive refinement); [`Lattice::ALL`] otherwise.
     pub lattice: Lattice,
+    /// A brick's window on the whole volume's sample lattice: `None` for the whole volume.
+    pub window: Option<&'a Window>,
 }
 
 /// Associated RGBA pixels (row 0 at the top) and the frame's counts.
@@ -162,6 +199,9 @@ impl Frame<'_> {
             Mode::Mip => self.project::<S, Maximum>(sampler),
             Mode::Minip => self.project::<S, Minimum>(sampler),
             Mode::Average => self.project::<S, Mean>(sampler),
+            Mode::Lmip { .. } if self.window.is_some() => {
+                self.project::<S, LocalMaximumPart>(sampler)
+            }
             Mode::Lmip { .. } => self.project::<S, LocalMaximum>(sampler),
             Mode::Iso(surfaces) => {
                 let mut surfaces = surfaces.clone();
@@ -192,6 +232,7 @@ impl Frame<'_> {
             lut: self.lut,
             background: self.settings.background,
             threshold: self.settings.mode.lmip_threshold(),
+            partial: self.window.is_some(),
             reducer: PhantomData,
         };
         // The reducers that can skip judge blocks by their range alone.
@@ -200,7 +241,12 @@ impl Frame<'_> {
         if let (Some(extreme), Traversal::Uniform, Some(grid)) =
             (R::EXTREME, self.ray.traversal, skip.as_ref())
         {
-            let lanes = super::packet::RunExtremum::for_frame(self);
+            // The eight-lane runs take the whole volume's positions only.
+            let lanes = self
+                .window
+                .is_none()
+                .then(|| super::packet::RunExtremum::for_frame(self))
+                .flatten();
             let superblocks = grid.superblocks();
             let ordered =
                 Ordered { grid, superblocks: &superblocks, lanes: lanes.as_ref(), extreme };
@@ -226,13 +272,12 @@ impl Frame<'_> {
         ordered: &Ordered<'_>,
         scratch: &mut OrderedRuns,
     ) -> Traced {
-        let segment = self.space.clip_offset(&ray, jitter);
-        let step = segment.map_or(Vec3::ZERO, |s| s.step);
+        let (step, segment) = self.samples(&ray, jitter);
         let mut state = integrator.begin(RayContext { light: -ray.dir.as_vec3(), step });
         let Some(segment) = segment else {
             return Traced { pixel: integrator.finish(state), ..Traced::default() };
         };
-        let at = |s: u32| segment.start + segment.step * s as f32;
+        let at = |s: u32| segment.at(s);
         let inverse = segment.step.abs().recip();
         // The runs of samples `from .. to` that certainly stay in one block of a grid:
         // (key, first, length, range).
@@ -429,7 +474,8 @@ impl Frame<'_> {
             let mut scratch = W::default();
             for y in y0..y1 {
                 for x in x0..x1 {
-                    if !self.lattice.selects(x, y) {
+                    let outside = self.window.is_some_and(|w| !w.covers(x, y));
+                    if outside || !self.lattice.selects(x, y) {
                         out.push(Vec4::ZERO);
                         continue;
                     }
@@ -508,8 +554,7 @@ impl Frame<'_> {
         reverse: bool,
         skip: Option<&SkipGrid<'_>>,
     ) -> Traced {
-        let segment = self.space.clip_offset(&ray, jitter);
-        let step = segment.map_or(Vec3::ZERO, |s| s.step);
+        let (step, segment) = self.samples(&ray, jitter);
         let mut state = integrator.begin(RayContext { light: -ray.dir.as_vec3(), step });
         let Some(segment) = segment else {
             return Traced { pixel: integrator.finish(state), ..Traced::default() };
@@ -517,10 +562,7 @@ impl Frame<'_> {
         let mut traced = Traced::default();
         let count = segment.count;
         let direction = if reverse { -segment.step } else { segment.step };
-        let at = |s: u32| {
-            let i = if reverse { count - 1 - s } else { s };
-            segment.start + segment.step * i as f32
-        };
+        let at = |s: u32| segment.at(if reverse { count - 1 - s } else { s });
         let Some(grid) = skip else {
             for s in 0..count {
                 traced.samples += 1;
@@ -584,6 +626,20 @@ impl Frame<'_> {
         traced
     }
 
+    /// The ray's step (voxel space; zero where it misses) and the samples this frame takes of
+    /// it: the whole clipped segment, or a brick's share of it.
+    #[inline]
+    fn samples(&self, ray: &Ray, jitter: f64) -> (Vec3, Option<Samples>) {
+        let segment = self.space.clip_offset(ray, jitter);
+        let step = segment.map_or(Vec3::ZERO, |s| s.step);
+        let samples = match (self.window, segment) {
+            (_, None) => None,
+            (None, Some(s)) => Some(Samples::whole(&s)),
+            (Some(w), Some(s)) => w.restrict(&s),
+        };
+        (step, samples)
+    }
+
     /// Slice mode: the value where the ray meets the plane, inside the kept part of the
     /// volume, through the TF over the background.
     fn slice<S: Sampler>(&self, sampler: &S, plane: &Plane, ray: &Ray) -> Vec4 {
@@ -642,6 +698,38 @@ pub struct Segment {
     pub step: Vec3,
     /// Number of samples.
     pub count: u32,
+}
+
+/// The samples a frame takes of one ray: indices `first .. first + count` of its clipped
+/// segment's lattice, at `start + step·i` (the whole volume's voxel space, computed as
+/// there) less `offset` (where the voxels held begin: zero for the whole volume).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Samples {
+    pub start: Vec3,
+    pub step: Vec3,
+    pub first: u32,
+    pub count: u32,
+    pub offset: Vec3,
+}
+
+impl Samples {
+    /// Every sample of the segment.
+    pub fn whole(segment: &Segment) -> Self {
+        Samples {
+            start: segment.start,
+            step: segment.step,
+            first: 0,
+            count: segment.count,
+            offset: Vec3::ZERO,
+        }
+    }
+
+    /// Sample `s` (of `0 .. count`) in the voxels held. The subtraction is exact (an integer
+    /// offset below the position), so a brick samples exactly where the whole volume does.
+    #[inline(always)]
+    pub fn at(&self, s: u32) -> Vec3 {
+        (self.start + self.step * (self.first + s) as f32) - self.offset
+    }
 }
 
 /// Maps world rays into voxel space and clips them to the kept part of the volume.

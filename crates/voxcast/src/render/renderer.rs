@@ -7,7 +7,9 @@ use std::sync::atomic::AtomicBool;
 
 use super::capability::{self, Unsupported};
 use super::context::FrameContext;
-use super::{fourier, raycast, shear_warp, splat, texture_slicing, RenderError, RenderSettings};
+use super::{
+    bricks, fourier, raycast, shear_warp, splat, texture_slicing, RenderError, RenderSettings,
+};
 use super::{RenderStats, Strategy};
 use crate::camera::Camera;
 use crate::classify::TransferFunction;
@@ -43,7 +45,10 @@ impl Renderer for Cpu {
 
     fn render(&self, frame: &FrameContext<'_>) -> Result<(Image, RenderStats), RenderError> {
         match frame.settings.strategy {
-            Strategy::RayCast(_) => raycast::render_frame(frame),
+            Strategy::RayCast(r) => match r.bricks {
+                Some(bricking) => bricks::render(frame, bricking),
+                None => raycast::render_frame(frame),
+            },
             Strategy::Splat => splat::render(frame),
             Strategy::Slice2d => texture_slicing::render_2d(frame),
             Strategy::Slice3d => texture_slicing::render_3d(frame),

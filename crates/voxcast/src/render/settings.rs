@@ -260,6 +260,17 @@ pub enum RenderError {
     /// The frame was cancelled before it finished.
     #[error("render cancelled")]
     Cancelled,
+    /// The brick request cannot be met.
+    #[error("{0}")]
+    Bricks(#[from] crate::volume::BrickError),
+    /// A brick's voxels could not be had (a reader's error, in its words).
+    #[error("brick {index:?}: {why}")]
+    BrickVoxels {
+        /// The brick's index per axis.
+        index: [usize; 3],
+        /// What went wrong.
+        why: String,
+    },
 }
 
 impl RenderSettings {
@@ -281,6 +292,9 @@ impl RenderSettings {
             if !c.to_array().iter().all(|x| (0.0..=1.0).contains(x)) {
                 return Err(RenderError::BadBackground);
             }
+        }
+        if self.strategy.ray_casting().and_then(|r| r.bricks).is_some_and(|b| b.size == 0) {
+            return Err(crate::volume::BrickError::ZeroSize.into());
         }
         self.mode.validate()
     }

@@ -44,6 +44,9 @@ pub struct RayCasting {
     /// (post-classified DVR, front to back, uniform steps, trilinear, u8 or u16 voxels;
     /// AVX2). The pixels are bitwise those of the one-ray-at-a-time path.
     pub ray_packets: bool,
+    /// Render brick by brick and composite the partial images (the same image, up to
+    /// rounding; [`super::bricks`]); `None` renders the whole volume at once.
+    pub bricks: Option<super::bricks::Bricking>,
 }
 
 impl Default for RayCasting {
@@ -53,6 +56,7 @@ impl Default for RayCasting {
             empty_space_skipping: true,
             adaptive_step: false,
             ray_packets: true,
+            bricks: None,
         }
     }
 }

@@ -230,6 +230,7 @@ impl Frame<'_> {
             lut: &self.tables.lut,
             background: self.settings.background,
             threshold: self.settings.mode.lmip_threshold(),
+            partial: false,
             reducer: PhantomData,
         };
         // Projections visit the planes front to back, as the ray caster visits its samples.

@@ -1,5 +1,6 @@
 //! The volume: a uniform grid of voxels kept in their native type.
 
+mod bricks;
 mod cells;
 mod geometry;
 mod macrocells;
@@ -7,6 +8,7 @@ mod stats;
 mod storage;
 mod voxel;
 
+pub use bricks::{Brick, BrickError, BrickGrid, DEFAULT_BRICK};
 pub use cells::{corner_nodes, dual_grid};
 pub use geometry::{validate_dims, Geometry, MAX_VOXELS};
 pub use macrocells::{FineCells, Macrocells, FINE_CELL, FINE_MARGINS, MACROCELL, SUPERBLOCK};
