@@ -11,6 +11,7 @@ macro_rules! outln {
 
 mod commands;
 mod label;
+mod large;
 mod scene;
 
 use clap::{Parser, Subcommand};

@@ -24,6 +24,7 @@
 //! output of images ([`png`]).
 
 pub mod atomic;
+pub mod bricks;
 #[cfg(feature = "dicom")]
 pub mod dicom;
 mod error;

@@ -56,6 +56,12 @@ impl Scene {
         Ok(settings)
     }
 
+    /// The render settings on `geometry`, checked except against the values (a volume not
+    /// read yet).
+    pub fn settings_on(&self, geometry: &Geometry) -> Result<RenderSettings, SceneError> {
+        self.settings_around(geometry.world_center())
+    }
+
     /// Settings and camera and TF for `volume`, every rule checked. `inline_tf` is a
     /// transfer function given as text (the viewer's), taken before the `tf` file.
     pub fn resolve(
@@ -63,11 +69,23 @@ impl Scene {
         volume: &Volume,
         inline_tf: Option<&str>,
     ) -> Result<Resolved, SceneError> {
-        let settings = self.settings_for(volume)?;
-        let camera = self.camera(volume.geometry())?;
+        self.resolve_parts(volume.geometry(), &volume.value_range(), inline_tf)
+    }
+
+    /// [`Scene::resolve`] for a volume known by its grid and its values only (one read
+    /// brick by brick).
+    pub fn resolve_parts(
+        &self,
+        geometry: &Geometry,
+        range: &ValueRange,
+        inline_tf: Option<&str>,
+    ) -> Result<Resolved, SceneError> {
+        let settings = self.settings_around(geometry.world_center())?;
+        settings.validate_against(geometry, range)?;
+        let camera = self.camera(geometry)?;
         capability::check(settings.strategy.kind(), &settings, Some(&camera))
             .map_err(voxcast::render::RenderError::from)?;
-        let transfer = self.transfer_function(&volume.value_range(), inline_tf)?;
+        let transfer = self.transfer_function(range, inline_tf)?;
         Ok(Resolved { settings, camera, transfer })
     }
 

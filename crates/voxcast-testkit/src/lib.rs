@@ -11,6 +11,10 @@
 //! crate's `src/` (that would be a second copy of the crate); integration tests, examples and
 //! benches only.
 
+mod memory;
+
+pub use memory::{run_measured, Measured};
+
 use std::path::{Path, PathBuf};
 
 use glam::Vec4;

@@ -32,12 +32,29 @@ pub struct RenderCommand {
     /// Worker threads (0: all cores)
     #[arg(long)]
     threads: Option<usize>,
+    /// Inputs whose voxels take more render brick by brick, read from the file (raw) [default: half of the available memory]
+    #[arg(long, value_parser = crate::large::parse_size, help_heading = "Large data")]
+    memory_limit: Option<u64>,
 }
 
 impl RenderCommand {
     /// Renders and writes the image.
     pub fn run(self) -> Result<()> {
         let scene = load(&self.scene, self.scene_file.as_deref())?;
+        let (limit, _) = crate::large::memory_limit(self.memory_limit);
+        if let Some(file) = crate::large::oversized(&scene, limit)? {
+            if self.save_scene.is_some() {
+                anyhow::bail!(
+                    "--save-scene needs the volume in memory; it is above the memory limit"
+                );
+            }
+            let (image, _stats) =
+                with_threads(self.threads, || crate::large::render(&scene, &file, limit))??;
+            let depth = if self.depth == 16 { BitDepth::Sixteen } else { BitDepth::Eight };
+            let alpha = scene.background == Some(Background::Transparent);
+            write_png(&image, &self.output, depth, alpha)?;
+            return Ok(());
+        }
         let volume = open_volume(&scene)?;
         let frame = scene.resolve(&volume, None).map_err(cli)?;
         let (settings, camera, tf) = (&frame.settings, &frame.camera, &frame.transfer);

@@ -94,17 +94,17 @@ pub(super) fn render_lattice(context: &FrameContext<'_>, lattice: Lattice) -> Re
 
 /// One brick's partial image: the samples of the whole volume's rays that `window`'s brick
 /// owns, taken from `brick` (its voxels with their ghosts), each pixel as the mode's partial
-/// ([`super::bricks`]). `context` is the whole volume's (its tables, value range and
-/// gradient threshold); `settings` its settings with a transparent background.
+/// ([`super::bricks`]). `context` gives the whole volume's tables, value range and gradient
+/// threshold, `window` its grid; `settings` are the frame's with a transparent background.
 pub(super) fn render_window(
     context: &FrameContext<'_>,
     settings: &RenderSettings,
     tables: &FrameTables,
     brick: &Volume,
-    window: &Window,
+    window: &Window<'_>,
 ) -> Rendered {
     let ray = settings.strategy.ray_casting().unwrap_or_default();
-    let space = RaySpace::new(context.geometry(), context.step, &settings.clip);
+    let space = RaySpace::new(window.grid, context.step, &settings.clip);
     let hits = hit_box(context.camera, &space);
     let frame = Frame {
         context,
@@ -152,7 +152,7 @@ pub(super) struct Frame<'a> {
     /// The pixels to render (progressive refinement); [`Lattice::ALL`] otherwise.
     pub lattice: Lattice,
     /// A brick's window on the whole volume's sample lattice: `None` for the whole volume.
-    pub window: Option<&'a Window>,
+    pub window: Option<&'a Window<'a>>,
 }
 
 /// Associated RGBA pixels (row 0 at the top) and the frame's counts.

@@ -175,6 +175,10 @@ pub enum Limitation {
     /// The volume holds NaN or infinite voxels.
     #[error("the volume has NaN or infinite voxels")]
     NonFiniteVoxels,
+    /// A 2D transfer function on a volume read brick by brick (its gradient axis spans the
+    /// whole volume's gradients).
+    #[error("2D transfer functions need the whole volume in memory")]
+    TwoDOutOfCore,
 }
 
 /// A request the renderer refuses.
@@ -302,8 +306,17 @@ impl RenderSettings {
     /// Checks the settings against a volume: iso values within the data range, the crop box
     /// within the bounds.
     pub fn validate_for(&self, volume: &crate::Volume) -> Result<(), RenderError> {
+        self.validate_against(volume.geometry(), &volume.value_range())
+    }
+
+    /// [`RenderSettings::validate_for`] a volume of `geometry` and values `r` that is not
+    /// in memory (one read brick by brick).
+    pub fn validate_against(
+        &self,
+        geometry: &crate::Geometry,
+        r: &crate::volume::ValueRange,
+    ) -> Result<(), RenderError> {
         self.validate()?;
-        let r = volume.value_range();
         if let Mode::Iso(surfaces) = &self.mode {
             for iso in surfaces {
                 if (iso.value as f64) < r.min || (iso.value as f64) > r.max {
@@ -315,7 +328,7 @@ impl RenderSettings {
                 }
             }
         }
-        self.clip.validate(volume.geometry())?;
+        self.clip.validate(geometry)?;
         Ok(())
     }
 

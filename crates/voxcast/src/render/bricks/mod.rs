@@ -23,15 +23,21 @@ mod window;
 
 pub(crate) use window::Window;
 
+use std::ops::Range;
+use std::sync::atomic::AtomicBool;
+
 use glam::{DVec3, Vec3, Vec4};
 
 use super::context::FrameContext;
 use super::integrate::show_value;
-use super::{raycast, Mode, RenderError, RenderStats};
+use super::Unsupported;
+use super::{capability, raycast, Feature, Mode, RenderError, RenderSettings, RenderStats};
 use crate::camera::Camera;
+use crate::classify::TransferFunction;
 use crate::composite::{Background, LocalMaximumParts, Mean};
 use crate::image::Image;
-use crate::volume::{Brick, BrickGrid, Geometry};
+use crate::volume::{Brick, BrickGrid, Geometry, Span, ValueRange, VoxelType};
+use crate::Volume;
 
 /// How the brick path splits and shows a frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -51,66 +57,186 @@ pub(crate) fn render(
 ) -> Result<(Image, RenderStats), RenderError> {
     let volume = frame.volume;
     let grid = BrickGrid::new(volume.dims(), bricking.size)?;
-    let ghost = ghost_layers(frame);
-    render_from(frame, &grid, bricking.tint, |brick| {
-        volume
-            .region(&brick.held(ghost, volume.dims()))
-            .map_err(|e| RenderError::BrickVoxels { index: brick.index, why: e.to_string() })
-    })
+    let ghost = ghost_layers(frame.settings, frame.transfer);
+    let plan = Plan { context: frame, grid: volume.geometry(), bricks: &grid, tint: bricking.tint };
+    plan.render(
+        |_| true,
+        |brick| {
+            volume
+                .region(&brick.held(ghost, volume.dims()))
+                .map_err(|e| RenderError::BrickVoxels { index: brick.index, why: e.to_string() })
+        },
+        &mut |_, _| {},
+    )
 }
 
-/// Renders the frame from the bricks `load` gives (its voxels with [`ghost_layers`]
-/// ghosts, held as [`Brick::held`] says), one at a time in visibility order.
-pub(crate) fn render_from(
-    frame: &FrameContext<'_>,
-    grid: &BrickGrid,
-    tint: bool,
-    mut load: impl FnMut(&Brick) -> Result<crate::Volume, RenderError>,
+/// Voxels held elsewhere (a file too large for memory), brick by brick.
+pub trait BrickSource {
+    /// The whole grid.
+    fn geometry(&self) -> &Geometry;
+    /// The voxels' type.
+    fn voxel_type(&self) -> VoxelType;
+    /// The whole volume's values (from a pass over all of them).
+    fn range(&self) -> ValueRange;
+    /// The values brick `i` (in [`BrickGrid::bricks`] order) holds, ghosts included; `None`
+    /// where not known (the brick is then never skipped).
+    fn span(&self, i: usize) -> Option<Span>;
+    /// The voxels `held` (half-open per axis) of `brick`, placed where they lie; the error in
+    /// the source's words.
+    fn load(&self, brick: &Brick, held: &[Range<usize>; 3]) -> Result<Volume, String>;
+}
+
+/// Renders `source` seen by `camera` through `transfer`, one brick at a time nearest first:
+/// each brick's voxels (with the ghosts [`ghost_layers`] asks for) are loaded, rendered and
+/// dropped; bricks the transfer function makes invisible (by `source`'s spans) are not
+/// loaded; rays already opaque are not traced further. `progress(done, total)` follows the
+/// bricks. The settings must ask for bricks.
+pub fn render_source(
+    source: &dyn BrickSource,
+    camera: &Camera,
+    transfer: &TransferFunction,
+    settings: &RenderSettings,
+    cancel: Option<&AtomicBool>,
+    progress: &mut dyn FnMut(usize, usize),
 ) -> Result<(Image, RenderStats), RenderError> {
-    let camera = frame.camera;
-    let geometry = frame.geometry();
-    let ghost = ghost_layers(frame);
-    let settings = {
-        let mut s = frame.settings.clone();
-        s.background = Background::Transparent;
-        s.with_ray_casting(|r| r.ray_packets = false)
-    };
-    let tables = frame.tables(frame.step);
-    let (before, after) = match &settings.mode {
-        Mode::Lmip { .. } => (1, 0),
-        Mode::Iso(_) => (0, 1),
-        _ => (0, 0),
-    };
-    let mut image = Accumulator::new(&frame.settings.mode, camera.width() * camera.height());
-    let mut stats = RenderStats::default();
-    for brick in visibility_order(grid, camera, geometry) {
-        let pixels = footprint(&brick, camera, geometry);
-        if pixels[0] >= pixels[2] || pixels[1] >= pixels[3] {
-            continue;
+    let geometry = source.geometry();
+    let range = source.range();
+    settings.validate_against(geometry, &range)?;
+    capability::check(settings.strategy.kind(), settings, Some(camera))?;
+    let Some(bricking) = settings.strategy.ray_casting().and_then(|r| r.bricks) else {
+        return Err(Unsupported {
+            strategy: settings.strategy.kind(),
+            option: Feature::Bricks,
+            with: None,
         }
-        let voxels = load(&brick)?;
-        let held = brick.held(ghost, grid.dims());
-        let offset = Vec3::new(held[0].start as f32, held[1].start as f32, held[2].start as f32);
-        let tint_rgb = tint.then(|| brick_colour(&brick));
-        let window = Window { brick, offset, before, after, pixels };
-        let (parts, n) = raycast::render_window(frame, &settings, &tables, &voxels, &window)?;
-        stats.merge(&n);
-        image.add(&parts, camera.width(), &window, tint_rgb);
+        .into());
+    };
+    if matches!(settings.mode, Mode::Dvr(super::Classification::TwoD(_))) {
+        // The 2D table's gradient axis spans the whole volume's gradients, not known here.
+        return Err(RenderError::Limited {
+            strategy: settings.strategy.kind(),
+            why: super::Limitation::TwoDOutOfCore,
+        });
     }
-    let pixels = image.finish(frame, &tables.lut);
-    Ok((Image::from_associated(camera.width(), camera.height(), pixels), stats))
+    let grid = BrickGrid::new(geometry.dims(), bricking.size)?;
+    // The tables' context: one voxel of the data's type on the grid's spacing and
+    // direction, with the whole volume's value range.
+    let stand_in = Geometry::with_spacing([1, 1, 1], geometry.spacing())
+        .and_then(|g| g.with_direction(geometry.direction()))
+        .map(|g| Volume::from_fn(g, source.voxel_type(), |_, _, _| range.min as f32))
+        .map_err(|e| RenderError::BrickVoxels { index: [0; 3], why: e.to_string() })?;
+    let context =
+        FrameContext::new(&stand_in, camera, transfer, settings, cancel).with_value_range(range);
+    let plan = Plan { context: &context, grid: geometry, bricks: &grid, tint: bricking.tint };
+    let ghost = ghost_layers(settings, transfer);
+    let index_of = |b: &Brick| {
+        let [cx, cy, _] = grid.counts();
+        b.index[0] + cx * (b.index[1] + cy * b.index[2])
+    };
+    plan.render(
+        |b| source.span(index_of(b)).is_none_or(|span| plan.may_show(span)),
+        |brick| {
+            source
+                .load(brick, &brick.held(ghost, geometry.dims()))
+                .map_err(|why| RenderError::BrickVoxels { index: brick.index, why })
+        },
+        progress,
+    )
+}
+
+/// One brick-by-brick frame: the tables' context, the whole grid, its bricks.
+struct Plan<'a> {
+    context: &'a FrameContext<'a>,
+    grid: &'a Geometry,
+    bricks: &'a BrickGrid,
+    tint: bool,
+}
+
+impl Plan<'_> {
+    /// False when no value of `span` can show: a brick holding only such values adds
+    /// nothing to DVR or isosurfaces (the projections always take every brick).
+    fn may_show(&self, span: Span) -> bool {
+        let s = self.context.settings;
+        match &s.mode {
+            Mode::Dvr(super::Classification::TwoD(_)) => true,
+            Mode::Dvr(c) => {
+                let widen = usize::from(*c == super::Classification::PreIntegrated);
+                let lut = self.context.lut(self.context.step);
+                lut.any_visible(span.min, span.max, widen)
+            }
+            Mode::Iso(surfaces) => {
+                surfaces.iter().any(|i| span.min <= i.value && i.value <= span.max)
+            }
+            _ => true,
+        }
+    }
+
+    /// Renders the bricks `wanted` keeps, each loaded by `load`, nearest first.
+    fn render(
+        &self,
+        wanted: impl Fn(&Brick) -> bool,
+        mut load: impl FnMut(&Brick) -> Result<Volume, RenderError>,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<(Image, RenderStats), RenderError> {
+        let frame = self.context;
+        let camera = frame.camera;
+        let (width, height) = (camera.width(), camera.height());
+        let ghost = ghost_layers(frame.settings, frame.transfer);
+        let settings = {
+            let mut s = frame.settings.clone();
+            s.background = Background::Transparent;
+            s.with_ray_casting(|r| r.ray_packets = false)
+        };
+        let tables = frame.tables(frame.step);
+        let (before, after) = match &settings.mode {
+            Mode::Lmip { .. } => (1, 0),
+            Mode::Iso(_) => (0, 1),
+            _ => (0, 0),
+        };
+        let threshold = frame.settings.early_ray_termination;
+        let mut image = Accumulator::new(&frame.settings.mode, width * height);
+        let mut stats = RenderStats::default();
+        let order = visibility_order(self.bricks, camera, self.grid);
+        let total = order.len();
+        for (done, brick) in order.into_iter().enumerate() {
+            progress(done, total);
+            if frame.cancelled() {
+                return Err(RenderError::Cancelled);
+            }
+            let pixels = footprint(&brick, camera, self.grid);
+            if pixels[0] >= pixels[2] || pixels[1] >= pixels[3] || !wanted(&brick) {
+                continue;
+            }
+            let opaque = image.opaque(threshold);
+            if !opaque.is_empty() && opaque.iter().all(|&o| o) {
+                break;
+            }
+            let voxels = load(&brick)?;
+            let held = brick.held(ghost, self.bricks.dims());
+            let offset =
+                Vec3::new(held[0].start as f32, held[1].start as f32, held[2].start as f32);
+            let tint_rgb = self.tint.then(|| brick_colour(&brick));
+            let window =
+                Window { grid: self.grid, brick, offset, before, after, pixels, width, opaque };
+            let (parts, n) = raycast::render_window(frame, &settings, &tables, &voxels, &window)?;
+            stats.merge(&n);
+            image.add(&parts, width, &window, tint_rgb);
+        }
+        progress(total, total);
+        let pixels = image.finish(frame, &tables.lut);
+        Ok((Image::from_associated(width, height, pixels), stats))
+    }
 }
 
 /// The ghost layers a brick needs around its cells: one for the filter (the corners of its
 /// cells and the next), one more where gradients are taken (central differences), and the
 /// step's reach more where a sample pairs with its neighbour across the face (isosurface
 /// refinement, pre-integration, LMIP's fall).
-pub(crate) fn ghost_layers(frame: &FrameContext<'_>) -> usize {
-    let s = frame.settings;
+pub fn ghost_layers(s: &RenderSettings, transfer: &TransferFunction) -> usize {
     let gradients = s.shading.is_some()
         || matches!(s.mode, Mode::Iso(_))
         || matches!(s.mode, Mode::Dvr(super::Classification::TwoD(_)))
-        || frame.transfer.gradient_opacity().is_some();
+        || transfer.gradient_opacity().is_some();
     let pairs = matches!(
         s.mode,
         Mode::Iso(_) | Mode::Lmip { .. } | Mode::Dvr(super::Classification::PreIntegrated)
@@ -239,6 +365,17 @@ impl Accumulator {
                     Accumulator::Local(acc) => acc[i].add(p),
                 }
             }
+        }
+    }
+
+    /// Per pixel, true where the composite is opaque enough for early ray termination at
+    /// `threshold` (DVR and isosurfaces; below 1); empty where nothing stops.
+    fn opaque(&self, threshold: f32) -> Vec<bool> {
+        match self {
+            Accumulator::Over(acc) if threshold < 1.0 => {
+                acc.iter().map(|p| p.w >= threshold).collect()
+            }
+            _ => Vec::new(),
         }
     }
 

@@ -4,11 +4,13 @@
 use glam::Vec3;
 
 use crate::render::raycast::{Samples, Segment};
-use crate::volume::Brick;
+use crate::volume::{Brick, Geometry};
 
 /// What a brick's frame takes of each ray.
 #[derive(Debug, Clone)]
-pub(crate) struct Window {
+pub(crate) struct Window<'a> {
+    /// The whole volume's grid: the rays' lattice.
+    pub grid: &'a Geometry,
     /// The brick: the samples whose positions it owns.
     pub brick: Brick,
     /// The first voxel it holds (its ghosts included), per axis.
@@ -19,14 +21,20 @@ pub(crate) struct Window {
     pub after: u32,
     /// The pixels `[x0, y0, x1, y1)` whose rays may meet the brick; the rest are not traced.
     pub pixels: [usize; 4],
+    /// The image width (the rows of `opaque`).
+    pub width: usize,
+    /// Per pixel of the image (row by row), true where the bricks in front already made the
+    /// ray opaque (early ray termination across bricks); empty for none.
+    pub opaque: Vec<bool>,
 }
 
-impl Window {
+impl Window<'_> {
     /// True when pixel (x, y) is traced.
     #[inline]
     pub fn covers(&self, x: usize, y: usize) -> bool {
         let [x0, y0, x1, y1] = self.pixels;
-        x >= x0 && x < x1 && y >= y0 && y < y1
+        let inside = x >= x0 && x < x1 && y >= y0 && y < y1;
+        inside && !self.opaque.get(y * self.width + x).is_some_and(|&o| o)
     }
 
     /// The brick's share of `segment`: the samples whose positions (computed as the whole
@@ -120,9 +128,18 @@ mod tests {
         for step in steps {
             let segment = Segment { start: Vec3::new(3.3, 19.0, 8.0) * 0.5, step, count: 120 };
             let mut seen = vec![0u32; 120];
+            let geometry = Geometry::new([33, 20, 9]).unwrap();
             for brick in grid.bricks() {
-                let window =
-                    Window { brick, offset: Vec3::ZERO, before: 0, after: 0, pixels: [0, 0, 1, 1] };
+                let window = Window {
+                    grid: &geometry,
+                    brick,
+                    offset: Vec3::ZERO,
+                    before: 0,
+                    after: 0,
+                    pixels: [0, 0, 1, 1],
+                    width: 1,
+                    opaque: Vec::new(),
+                };
                 if let Some(s) = window.restrict(&segment) {
                     for i in 0..s.count {
                         let p = s.at(i);

@@ -1,0 +1,175 @@
+//! Large data end to end: the brick path through the CLI gives the whole-volume PNG; a raw
+//! file of 2 GiB renders out of core under `--memory-limit 512M` with its peak resident
+//! memory (measured by the OS) under 768 MiB and the in-memory render's image; bad brick
+//! requests are one-line errors with exit code 2 and leave no PNG.
+
+mod common;
+use common::{ok, refused, voxcast};
+use voxcast_testkit::{read_png, run_measured, scratch};
+
+use std::io::{Seek, SeekFrom, Write};
+use std::path::Path;
+use std::process::Command;
+
+/// The largest difference between two 16-bit PNGs' samples.
+fn png16_difference(a: &Path, b: &Path) -> u16 {
+    let (ia, da) = read_png(a);
+    let (ib, db) = read_png(b);
+    assert_eq!((ia.width, ia.height), (ib.width, ib.height));
+    assert_eq!(ia.bit_depth, png::BitDepth::Sixteen);
+    let samples = |d: &[u8]| -> Vec<u16> {
+        d.chunks_exact(2).map(|c| u16::from_be_bytes([c[0], c[1]])).collect()
+    };
+    let (sa, sb) = (samples(&da), samples(&db));
+    assert_eq!(sa.len(), sb.len());
+    sa.iter().zip(&sb).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0)
+}
+
+#[test]
+fn bricks_on_gives_the_whole_volume_png() {
+    let dir = scratch("bricks-cli");
+    for (mode, extra) in [
+        ("dvr", &["--shading", "on"][..]),
+        ("iso", &["--iso", "0.45"][..]),
+        ("lmip", &["--lmip-threshold", "0.5"][..]),
+        ("average", &[][..]),
+    ] {
+        let mut outs = Vec::new();
+        for bricks in [&["--bricks", "off"][..], &["--brick", "9"][..]] {
+            let out = dir.join(format!("{mode}-{}.png", outs.len()));
+            let mut args = vec![
+                "render",
+                "phantom:marschner-lobb:40:f32",
+                "--mode",
+                mode,
+                "--ert",
+                "1",
+                "--projection",
+                "perspective",
+                "--dolly",
+                "4",
+                "--azimuth",
+                "30",
+                "--elevation",
+                "20",
+                "--size",
+                "64x64",
+                "--depth",
+                "16",
+                "-o",
+                out.to_str().unwrap(),
+            ];
+            args.extend_from_slice(extra);
+            args.extend_from_slice(bricks);
+            ok(&voxcast(&args));
+            outs.push(out);
+        }
+        let d = png16_difference(&outs[0], &outs[1]);
+        assert!(d <= 2, "{mode}: the brick path differs by {d}/65535");
+    }
+}
+
+#[test]
+fn bad_brick_requests_are_refused_and_leave_no_png() {
+    let dir = scratch("bricks-bad");
+    let out = dir.join("x.png");
+    let o = out.to_str().unwrap();
+    refused(&["render", "phantom:sphere:16", "--brick", "0", "-o", o], "at least 1 cell");
+    refused(
+        &["render", "phantom:sphere:16", "--bricks", "on", "--traversal", "dda", "-o", o],
+        "--bricks on",
+    );
+    refused(&["render", "phantom:sphere:16", "--dolly", "0", "-o", o], "dolly");
+    // A raw file above the limit, with a limit below one brick and the images.
+    let raw = dir.join("v_32x32x32_u16.raw");
+    std::fs::write(&raw, vec![0u8; 32 * 32 * 32 * 2]).unwrap();
+    let r = raw.to_str().unwrap();
+    refused(&["render", r, "--memory-limit", "16K", "-o", o], "below one brick");
+    refused(&["render", r, "--memory-limit", "32K", "--brick", "16", "-o", o], "below one brick");
+    // A file shorter than its layout says.
+    let short = dir.join("s_32x32x32_u16.raw");
+    std::fs::write(&short, vec![0u8; 32 * 32 * 32 * 2 - 7]).unwrap();
+    refused(
+        &["render", short.to_str().unwrap(), "--memory-limit", "16K", "-o", o],
+        "s_32x32x32_u16.raw",
+    );
+    assert!(!out.exists(), "a refused render left {}", out.display());
+}
+
+/// A sparse raw file of 1024³ u16 voxels (2 GiB): zero but for a ball of radius 120 in the
+/// middle, written row by row.
+fn sparse_ball(path: &Path) {
+    let n = 1024usize;
+    let mut f = std::fs::File::create(path).unwrap();
+    f.set_len((n * n * n * 2) as u64).unwrap();
+    let (c, r) = (n as f64 / 2.0 - 10.0, 120.0f64);
+    let lo = (c - r).floor() as usize;
+    let hi = (c + r).ceil() as usize;
+    let mut row = vec![0u8; (hi - lo) * 2];
+    for k in lo..hi {
+        for j in lo..hi {
+            let mut any = false;
+            for (x, i) in (lo..hi).enumerate() {
+                let d = ((i as f64 - c).powi(2) + (j as f64 - c).powi(2) + (k as f64 - c).powi(2))
+                    .sqrt();
+                let v = if d < r {
+                    (60000.0 * (1.0 - d / r) + 1000.0 * ((i + j) % 7) as f64) as u16
+                } else {
+                    0
+                };
+                any |= v > 0;
+                row[2 * x..2 * x + 2].copy_from_slice(&v.to_le_bytes());
+            }
+            if any {
+                f.seek(SeekFrom::Start((((k * n + j) * n + lo) * 2) as u64)).unwrap();
+                f.write_all(&row).unwrap();
+            }
+        }
+    }
+}
+
+#[test]
+fn a_2_gib_raw_file_renders_out_of_core_within_the_memory_limit() {
+    let dir = scratch("out-of-core");
+    let input = dir.join("ball_1024x1024x1024_u16.raw");
+    sparse_ball(&input);
+    let cache = dir.join("cache");
+    let render = |limit: &str, out: &Path| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_voxcast"));
+        c.env("VOXCAST_CACHE", &cache).args([
+            "render",
+            input.to_str().unwrap(),
+            "--preset",
+            "ct-bone",
+            "--azimuth",
+            "30",
+            "--elevation",
+            "25",
+            "--size",
+            "96x96",
+            "--step",
+            "1",
+            "--ert",
+            "1",
+            "--depth",
+            "16",
+            "--memory-limit",
+            limit,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        let m = run_measured(&mut c).unwrap();
+        assert!(m.status.success(), "{}", String::from_utf8_lossy(&m.stderr));
+        m.peak_bytes
+    };
+    let (bricked, whole) = (dir.join("bricked.png"), dir.join("whole.png"));
+    let peak = render("512M", &bricked);
+    println!("out of core: peak resident memory {} MiB", peak >> 20);
+    assert!(peak < 768 << 20, "peak resident memory {} MiB", peak >> 20);
+    let peak_whole = render("64G", &whole);
+    println!("in memory: peak resident memory {} MiB", peak_whole >> 20);
+    assert!(peak_whole > 2 << 30, "the in-memory render should hold the 2 GiB volume");
+    let d = png16_difference(&bricked, &whole);
+    assert!(d <= 2, "out of core differs from in memory by {d}/65535");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

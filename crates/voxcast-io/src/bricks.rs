@@ -1,0 +1,264 @@
+//! Out-of-core input: a raw file read brick by brick, never whole.
+//!
+//! [`RawBricks`] opens a raw file (its size checked against its layout, as
+//! [`crate::raw::read_raw`] checks it) and reads any box of its voxels on its own, row by row
+//! with positioned reads, so that only the box is ever in memory. [`RawBricks::summary`]
+//! streams the file once, z slice by z slice, for the whole range of values and each brick's
+//! range over the voxels it holds (ghosts included), which tells a renderer which bricks a
+//! transfer function makes invisible; the summary is cached in a cache folder (never beside
+//! or inside the input, which is never modified) under a name made of the file's path, size,
+//! modification time and the brick layout, and is rebuilt when any of them changes.
+
+use std::fs::File;
+use std::io::Read;
+use std::ops::Range;
+use std::os::unix::fs::FileExt;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use voxcast::volume::{BrickGrid, Geometry, Span, ValueRange, VoxelType};
+use voxcast::Volume;
+
+use crate::raw::{decode, open_raw, Endian, RawOptions};
+use crate::IoError;
+
+/// A raw file whose voxels are read a box at a time.
+#[derive(Debug)]
+pub struct RawBricks {
+    path: PathBuf,
+    file: File,
+    geometry: Geometry,
+    voxel_type: VoxelType,
+    header: u64,
+    endian: Endian,
+}
+
+/// What one streaming pass over the voxels finds: the whole range and each brick's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Smallest and largest value and the mean (NaN voxels ignored).
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+    /// Mean of the values.
+    pub mean: f64,
+    /// Per brick (in [`BrickGrid::bricks`] order), the `[min, max]` of the voxels it holds;
+    /// `[−∞, +∞]` where one is NaN (never skipped).
+    pub bricks: Vec<[f32; 2]>,
+}
+
+impl Summary {
+    /// The whole range as the renderer takes it.
+    pub fn range(&self) -> ValueRange {
+        ValueRange { min: self.min, max: self.max, mean: self.mean }
+    }
+
+    /// Brick `i`'s span.
+    pub fn span(&self, i: usize) -> Span {
+        Span::new(self.bricks[i][0], self.bricks[i][1])
+    }
+}
+
+/// The cache file's contents: the summary and what it was made from.
+#[derive(Serialize, Deserialize)]
+struct Cached {
+    key: String,
+    summary: Summary,
+}
+
+impl RawBricks {
+    /// Opens `path` with the layout `options` gives (or its name), checking its size.
+    pub fn open(path: &Path, options: &RawOptions) -> Result<Self, IoError> {
+        let (file, layout) = open_raw(path, options)?;
+        Ok(RawBricks {
+            path: path.into(),
+            file,
+            geometry: layout.geometry,
+            voxel_type: layout.voxel_type,
+            header: options.header_bytes,
+            endian: options.endian,
+        })
+    }
+
+    /// The grid.
+    pub fn geometry(&self) -> &Geometry {
+        &self.geometry
+    }
+
+    /// The voxel type.
+    pub fn voxel_type(&self) -> VoxelType {
+        self.voxel_type
+    }
+
+    /// The bytes of the voxels `region` (half-open per axis) take in memory.
+    pub fn region_bytes(&self, region: &[Range<usize>; 3]) -> u64 {
+        region.iter().map(|r| r.len() as u64).product::<u64>() * self.voxel_type.size_bytes() as u64
+    }
+
+    /// The voxels `region` (half-open per axis, inside the dims) as a volume placed where
+    /// they lie in the file's grid.
+    pub fn read_region(&self, region: &[Range<usize>; 3]) -> Result<Volume, IoError> {
+        let [nx, ny, _] = self.geometry.dims();
+        let size = self.voxel_type.size_bytes() as u64;
+        let row = region[0].len();
+        let mut bytes = vec![0u8; self.region_bytes(region) as usize];
+        let mut at = 0;
+        for k in region[2].clone() {
+            for j in region[1].clone() {
+                let voxel = (k as u64 * ny as u64 + j as u64) * nx as u64 + region[0].start as u64;
+                let offset = self.header + voxel * size;
+                let end = at + row * size as usize;
+                self.file
+                    .read_exact_at(&mut bytes[at..end], offset)
+                    .map_err(|e| IoError::os(&self.path, e))?;
+                at = end;
+            }
+        }
+        let dims = region.clone().map(|r| r.len());
+        let corner = glam::DVec3::new(
+            region[0].start as f64,
+            region[1].start as f64,
+            region[2].start as f64,
+        );
+        let geometry = Geometry::with_spacing(dims, self.geometry.spacing())?
+            .with_direction(self.geometry.direction())?
+            .with_origin(self.geometry.world_from_voxel(corner).to_array())?;
+        Ok(Volume::new(geometry, decode(&bytes, self.voxel_type, self.endian))?)
+    }
+
+    /// The summary for `grid` with `ghost` layers per brick: from the cache folder where a
+    /// summary of this file and layout is there, else streamed and cached (a cache that
+    /// cannot be written is skipped).
+    pub fn summary(
+        &self,
+        grid: &BrickGrid,
+        ghost: usize,
+        cache: Option<&Path>,
+    ) -> Result<Summary, IoError> {
+        let key = self.cache_key(grid, ghost)?;
+        let file = cache.map(|c| c.join(format!("{:016x}.json", fnv(&key))));
+        if let Some(f) = &file {
+            if let Ok(text) = std::fs::read_to_string(f) {
+                if let Ok(c) = serde_json::from_str::<Cached>(&text) {
+                    if c.key == key && c.summary.bricks.len() == grid.len() {
+                        return Ok(c.summary);
+                    }
+                }
+            }
+        }
+        let summary = self.scan(grid, ghost)?;
+        if let Some(f) = &file {
+            let cached = Cached { key, summary: summary.clone() };
+            if let Ok(text) = serde_json::to_string(&cached) {
+                let _ = f.parent().map(std::fs::create_dir_all);
+                let _ = crate::atomic::write_bytes_atomically(f, text.as_bytes());
+            }
+        }
+        Ok(summary)
+    }
+
+    /// What the summary depends on, as text.
+    fn cache_key(&self, grid: &BrickGrid, ghost: usize) -> Result<String, IoError> {
+        let meta = self.file.metadata().map_err(|e| IoError::os(&self.path, e))?;
+        let modified = meta
+            .modified()
+            .ok()
+            .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+            .map_or(0, |d| d.as_nanos());
+        let path = std::fs::canonicalize(&self.path).unwrap_or_else(|_| self.path.clone());
+        Ok(format!(
+            "v1 {} {} {modified} {:?} {} {} {:?} {} {ghost}",
+            path.display(),
+            meta.len(),
+            self.geometry.dims(),
+            self.voxel_type,
+            self.header,
+            self.endian,
+            grid.size()
+        ))
+    }
+
+    /// One pass over the file, z slice by z slice.
+    fn scan(&self, grid: &BrickGrid, ghost: usize) -> Result<Summary, IoError> {
+        let dims = self.geometry.dims();
+        let [nx, ny, nz] = dims;
+        let bricks: Vec<[Range<usize>; 3]> = grid.bricks().map(|b| b.held(ghost, dims)).collect();
+        let mut spans = vec![Span::EMPTY; bricks.len()];
+        let (mut lo, mut hi, mut sum, mut n) = (f32::INFINITY, f32::NEG_INFINITY, 0.0f64, 0u64);
+        let size = self.voxel_type.size_bytes();
+        let mut file = &self.file;
+        std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(self.header))
+            .map_err(|e| IoError::os(&self.path, e))?;
+        let mut bytes = vec![0u8; nx * ny * size];
+        for k in 0..nz {
+            file.read_exact(&mut bytes).map_err(|e| IoError::os(&self.path, e))?;
+            let data = decode(&bytes, self.voxel_type, self.endian);
+            let slice: Vec<f32> = (0..nx * ny).map(|i| data.value_f32(i)).collect();
+            // The slice's range and mean.
+            let mut s = 0.0f64;
+            for &x in &slice {
+                if !x.is_nan() {
+                    lo = lo.min(x);
+                    hi = hi.max(x);
+                    s += x as f64;
+                    n += 1;
+                }
+            }
+            sum += s;
+            // Each brick holding this slice takes its rows.
+            for (b, held) in bricks.iter().enumerate() {
+                if !held[2].contains(&k) {
+                    continue;
+                }
+                let mut span = spans[b];
+                for j in held[1].clone() {
+                    for &x in &slice[j * nx + held[0].start..j * nx + held[0].end] {
+                        span = if x.is_nan() { Span::ALL } else { span.union(Span::new(x, x)) };
+                    }
+                }
+                spans[b] = span;
+            }
+        }
+        let (min, max, mean) =
+            if n == 0 { (0.0, 0.0, 0.0) } else { (lo as f64, hi as f64, sum / n as f64) };
+        Ok(Summary { min, max, mean, bricks: spans.iter().map(|s| [s.min, s.max]).collect() })
+    }
+}
+
+/// FNV-1a of `text`: a stable name for a cache file.
+fn fnv(text: &str) -> u64 {
+    text.bytes()
+        .fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regions_and_summaries_match_the_whole_file() {
+        let dir = std::env::temp_dir().join(format!("voxcast-rawbricks-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("v_9x7x5_u16.raw");
+        let g = Geometry::with_spacing([9, 7, 5], [0.5, 1.0, 2.0]).unwrap();
+        let whole = Volume::from_fn(g, VoxelType::U16, |i, j, k| (i * 3 + j * 50 + k * 700) as f32);
+        crate::raw::write_raw(&path, &whole).unwrap();
+        let options = RawOptions { spacing: Some([0.5, 1.0, 2.0]), ..RawOptions::default() };
+        let file = RawBricks::open(&path, &options).unwrap();
+        let grid = BrickGrid::new([9, 7, 5], 3).unwrap();
+        let cache = dir.join("cache");
+        let summary = file.summary(&grid, 1, Some(&cache)).unwrap();
+        assert_eq!(summary.range(), whole.value_range());
+        for (i, brick) in grid.bricks().enumerate() {
+            let held = brick.held(1, whole.dims());
+            let read = file.read_region(&held).unwrap();
+            assert_eq!(read, whole.region(&held).unwrap(), "brick {:?}", brick.index);
+            let r = read.value_range();
+            assert_eq!(summary.span(i), Span::new(r.min as f32, r.max as f32));
+        }
+        // The second time from the cache.
+        assert_eq!(std::fs::read_dir(&cache).unwrap().count(), 1);
+        assert_eq!(file.summary(&grid, 1, Some(&cache)).unwrap(), summary);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
