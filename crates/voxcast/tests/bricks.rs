@@ -251,3 +251,55 @@ fn a_brick_of_no_cells_is_refused() {
         other => panic!("expected a refusal, got {:?}", other.map(|r| r.1)),
     }
 }
+
+/// Ray packets take a brick's samples as the scalar path does: bitwise the same partial
+/// images, so the brick path with packets is the scalar one, and within 2/65535 of the whole.
+#[test]
+fn packets_in_bricks_match_the_scalar_path_bitwise() {
+    let (volume, tf) = voxcast_testkit::marschner_lobb(40, VoxelType::U8);
+    let plain = RenderSettings { early_ray_termination: 1.0, ..RenderSettings::default() };
+    let shaded = RenderSettings { shading: Some(BlinnPhong::default()), ..plain.clone() };
+    for settings in [plain, shaded] {
+        for orbit in [
+            Orbit { azimuth: 30.0, elevation: 20.0, ..Orbit::default() },
+            Orbit {
+                azimuth: 210.0,
+                elevation: -35.0,
+                projection: Projection::Perspective,
+                ..Orbit::default()
+            },
+            Orbit {
+                azimuth: 100.0,
+                elevation: 10.0,
+                projection: Projection::Perspective,
+                dolly: 4.0,
+                ..Orbit::default()
+            },
+        ] {
+            let camera = Camera::orbit(volume.geometry(), &orbit, 64, 64).unwrap();
+            for size in [8, 13] {
+                let bricks = Some(Bricking { size, tint: false });
+                let on = settings
+                    .clone()
+                    .with_ray_casting(|r| (r.bricks, r.ray_packets) = (bricks, true));
+                let off = settings
+                    .clone()
+                    .with_ray_casting(|r| (r.bricks, r.ray_packets) = (bricks, false));
+                let (a, _) = render(&volume, &camera, &tf, &on).unwrap();
+                let (b, _) = render(&volume, &camera, &tf, &off).unwrap();
+                assert!(
+                    voxcast_testkit::bits(&a) == voxcast_testkit::bits(&b),
+                    "{orbit:?}, bricks of {size}: packets differ from the scalar path"
+                );
+                let (whole, _) = render(&volume, &camera, &tf, &settings).unwrap();
+                let d = levels(&whole)
+                    .iter()
+                    .zip(&levels(&a))
+                    .map(|(p, q)| p.abs_diff(*q))
+                    .max()
+                    .unwrap();
+                assert!(d <= 2, "{orbit:?}, bricks of {size}: {d}/65535");
+            }
+        }
+    }
+}

@@ -121,6 +121,9 @@ pub(super) fn render_window(
         lattice: Lattice::ALL,
         window: Some(window),
     };
+    if let Some(rendered) = super::packet::try_render(&frame) {
+        return rendered;
+    }
     with_voxels!(brick.data(), v => frame.with_filter(VoxelGrid::new(v, brick.geometry())))
 }
 

@@ -185,7 +185,7 @@ impl Plan<'_> {
         let settings = {
             let mut s = frame.settings.clone();
             s.background = Background::Transparent;
-            s.with_ray_casting(|r| r.ray_packets = false)
+            s
         };
         let tables = frame.tables(frame.step);
         let (before, after) = match &settings.mode {

@@ -190,6 +190,9 @@ struct Rays {
     /// `1 / |step|` per axis, for the block runs.
     inverse: [F; 3],
     count: I,
+    /// A brick's lanes: each lane's first index on the whole lattice, and the offset of
+    /// the brick's voxels ([`super::LaneIn::first`]).
+    window: Option<(F, [F; 3])>,
 }
 
 /// # Safety
@@ -207,6 +210,9 @@ unsafe fn trace_lanes<L: Lanes>(
         inverse: step.map(|d| _mm256_div_ps(splat(1.0), _mm256_andnot_ps(splat(-0.0), d))),
         step,
         light: [column(&|l| l.light.x), column(&|l| l.light.y), column(&|l| l.light.z)],
+        window: kernel
+            .offset
+            .map(|o| (column(&|l| l.first as f32), [0, 1, 2].map(|a| splat(o[a])))),
         // SAFETY: the array holds exactly eight i32.
         count: unsafe {
             _mm256_loadu_si256(
@@ -227,7 +233,12 @@ unsafe fn trace_lanes<L: Lanes>(
         skipped: zero,
         done,
     };
-    let together = kernel.skip.as_ref().and_then(|g| Some((g, together(lanes, max_count)?)));
+    // (A brick's lanes start at different indices: each takes its own blocks.)
+    let together = kernel
+        .skip
+        .as_ref()
+        .filter(|_| rays.window.is_none())
+        .and_then(|g| Some((g, together(lanes, max_count)?)));
     // SAFETY (both): AVX2 present and `data` as the contract says.
     match together {
         Some((grid, (lead, level))) => unsafe {
@@ -267,6 +278,7 @@ fn together(lanes: &[LaneIn; LANES], max_count: u32) -> Option<(LaneIn, usize)> 
         start: (s0 + s1) * 0.5,
         step: (d0 + d1) * 0.5,
         count: max_count,
+        first: 0,
         light: Vec3::ZERO,
     };
     let n = max_count as f32;
@@ -490,8 +502,7 @@ fn block_runs(grid: &super::SkipLanes, rays: &Rays, s: u32) -> (I, I) {
     const SHIFT: u32 = MACROCELL.trailing_zeros();
     const _: () = assert!(MACROCELL.is_power_of_two());
     let zero = _mm256_setzero_ps();
-    let t = splat(s as f32);
-    let p = [0, 1, 2].map(|a| _mm256_add_ps(rays.start[a], _mm256_mul_ps(rays.step[a], t)));
+    let p = position(rays, s);
     let c = [0, 1, 2].map(|a| {
         let x = _mm256_min_ps(_mm256_max_ps(p[a], zero), splat(grid.hi[a]));
         let cell = _mm256_min_epi32(_mm256_cvttps_epi32(x), _mm256_set1_epi32(grid.cell_hi[a]));
@@ -577,12 +588,23 @@ unsafe fn steps<L: Lanes, const N: usize>(
     N as u32
 }
 
-/// The lanes' sample positions at index `s`: `start + step·s`.
+/// The lanes' sample positions at index `s`: `start + step·s`, or a brick's
+/// `start + step·(first + s) − offset` (the index sum exact below 2²⁴, as the scalar
+/// path's).
 #[target_feature(enable = "avx2")]
 #[inline]
 fn position(rays: &Rays, s: u32) -> [F; 3] {
     let t = splat(s as f32);
-    [0, 1, 2].map(|a| _mm256_add_ps(rays.start[a], _mm256_mul_ps(rays.step[a], t)))
+    match &rays.window {
+        None => [0, 1, 2].map(|a| _mm256_add_ps(rays.start[a], _mm256_mul_ps(rays.step[a], t))),
+        Some((first, offset)) => {
+            let t = _mm256_add_ps(t, *first);
+            [0, 1, 2].map(|a| {
+                let p = _mm256_add_ps(rays.start[a], _mm256_mul_ps(rays.step[a], t));
+                _mm256_sub_ps(p, offset[a])
+            })
+        }
+    }
 }
 
 /// The sample of `value` at `p` for every `active` lane: classify, shade, composite.
@@ -906,7 +928,7 @@ mod tests {
     use super::*;
 
     fn lane(start: [f32; 3], step: [f32; 3], count: u32) -> LaneIn {
-        LaneIn { start: start.into(), step: step.into(), count, light: Vec3::Z }
+        LaneIn { start: start.into(), step: step.into(), count, first: 0, light: Vec3::Z }
     }
 
     #[test]

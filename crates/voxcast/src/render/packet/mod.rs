@@ -20,7 +20,7 @@
 
 use glam::{Mat3, Vec3, Vec4};
 
-use super::raycast::{Frame, Rendered, Traced};
+use super::raycast::{Frame, Rendered, Segment, Traced};
 use super::{Classification, Mode, Order, Traversal};
 use crate::classify::lut::TransferLut;
 use crate::composite::{Compositor, Extreme, FrontToBack};
@@ -48,6 +48,9 @@ pub(crate) struct LaneIn {
     pub step: Vec3,
     /// Samples on the segment; 0 for a padding lane.
     pub count: u32,
+    /// A brick's lanes: the index of the first sample on the whole volume's lattice
+    /// (positions `start + step·(first + s) − offset`, [`Kernel::offset`]); 0 otherwise.
+    pub first: u32,
     /// Unit direction towards the light (the camera), world space.
     pub light: Vec3,
 }
@@ -231,6 +234,9 @@ pub(crate) struct Kernel<'a> {
     pub border_gradient: &'a (dyn Fn(Vec3) -> Vec3 + Sync),
     /// The ray setup four pixels at a time, where the camera is orthographic.
     pub setup: Option<ParallelSetup>,
+    /// A brick's frame: where its voxels begin on the whole grid (positions are taken on
+    /// the whole volume's lattice, then moved by it, as the scalar path does).
+    pub offset: Option<Vec3>,
 }
 
 /// Proof that this CPU has AVX2: only [`Avx2::detect`] makes one, so the kernels that are
@@ -332,6 +338,7 @@ fn render_typed<T: crate::volume::Voxel>(
         },
         border_gradient: &border,
         setup: ParallelSetup::new(frame.camera, &frame.space),
+        offset: frame.window.map(|w| w.offset),
     };
     frame.march_tiles(|x0, y0, x1, y1| trace_tile(frame, &kernel, [x0, y0, x1, y1]))
 }
@@ -388,13 +395,18 @@ fn trace_tile(
                     (setup, segments)
                 });
                 for x in xs {
-                    if !frame.lattice.selects(x, y) {
+                    let outside = frame.window.is_some_and(|w| !w.covers(x, y));
+                    if outside || !frame.lattice.selects(x, y) {
                         continue;
                     }
                     let slot = (y - y0) * width + (x - x0);
                     let traced = match &row {
                         Some((setup, segments)) => setup_lane(setup, segments, x - xa),
                         None => scalar_lane(frame, x, y),
+                    };
+                    let traced = match frame.window {
+                        Some(w) => traced.and_then(|lane| windowed(w, lane)),
+                        None => traced,
                     };
                     match traced {
                         None => {
@@ -428,8 +440,17 @@ fn setup_lane(setup: &ParallelSetup, row: &RowSegments, i: usize) -> Option<Lane
         start: Vec3::new(row.start[0][i], row.start[1][i], row.start[2][i]),
         step: setup.segment_step,
         count: row.count[i],
+        first: 0,
         light: setup.light,
     })
+}
+
+/// A brick's share of a lane's samples ([`super::bricks::Window::restrict`]); `None` where
+/// it owns none.
+fn windowed(window: &super::bricks::Window<'_>, lane: LaneIn) -> Option<LaneIn> {
+    let segment = Segment { start: lane.start, step: lane.step, count: lane.count };
+    let samples = window.restrict(&segment)?;
+    Some(LaneIn { count: samples.count, first: samples.first, ..lane })
 }
 
 /// The lane of pixel (x, y) from the scalar setup; `None` where its ray misses.
@@ -443,6 +464,7 @@ fn scalar_lane(frame: &Frame<'_>, x: usize, y: usize) -> Option<LaneIn> {
         start: segment.start,
         step: segment.step,
         count: segment.count,
+        first: 0,
         light: -ray.dir.as_vec3(),
     })
 }
