@@ -171,5 +171,44 @@ fn a_2_gib_raw_file_renders_out_of_core_within_the_memory_limit() {
     assert!(peak_whole > 2 << 30, "the in-memory render should hold the 2 GiB volume");
     let d = png16_difference(&bricked, &whole);
     assert!(d <= 2, "out of core differs from in memory by {d}/65535");
+    // info and convert stream too.
+    let streamed = |args: &[&str]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_voxcast"));
+        c.env("VOXCAST_CACHE", &cache).args(args).args(["--memory-limit", "512M"]);
+        let started = std::time::Instant::now();
+        let m = run_measured(&mut c).unwrap();
+        assert!(m.status.success(), "{args:?}: {}", String::from_utf8_lossy(&m.stderr));
+        println!(
+            "{}: {:.1} s, peak {} MiB",
+            args[0],
+            started.elapsed().as_secs_f64(),
+            m.peak_bytes >> 20
+        );
+        assert!(m.peak_bytes < 768 << 20, "{args:?}: peak {} MiB", m.peak_bytes >> 20);
+        String::from_utf8_lossy(&m.stdout).into_owned()
+    };
+    let info = streamed(&["info", input.to_str().unwrap(), "--json"]);
+    let info: serde_json::Value = serde_json::from_str(&info).unwrap();
+    assert_eq!(info["dims"], serde_json::json!([1024, 1024, 1024]));
+    assert_eq!(info["memory"]["renders"], "brick by brick");
+    assert_eq!(info["min"], 0.0);
+    assert!(info["max"].as_f64().unwrap() > 60000.0, "{info}");
+    let counts: u64 =
+        info["histogram"]["counts"].as_array().unwrap().iter().map(|c| c.as_u64().unwrap()).sum();
+    assert_eq!(counts, 1 << 30);
+    let nrrd = dir.join("ball.nrrd");
+    streamed(&["convert", input.to_str().unwrap(), nrrd.to_str().unwrap()]);
+    let header = {
+        use std::io::Read;
+        let mut h = vec![0u8; 400];
+        std::fs::File::open(&nrrd).unwrap().read_exact(&mut h).unwrap();
+        String::from_utf8_lossy(&h).into_owned()
+    };
+    let header_len = header.find("\n\n").unwrap() as u64 + 2;
+    assert!(
+        header.contains("sizes: 1024 1024 1024") && header.contains("type: ushort"),
+        "{header}"
+    );
+    assert_eq!(std::fs::metadata(&nrrd).unwrap().len(), header_len + (2 << 30));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -16,8 +16,8 @@ use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use voxcast::volume::{BrickGrid, Geometry, Span, ValueRange, VoxelType};
-use voxcast::Volume;
+use voxcast::volume::{BrickGrid, Geometry, Histogram, Span, ValueRange, VoxelData, VoxelType};
+use voxcast::{with_voxels, Volume};
 
 use crate::raw::{decode, open_raw, Endian, RawOptions};
 use crate::IoError;
@@ -178,6 +178,79 @@ impl RawBricks {
         ))
     }
 
+    /// Calls `each` with the voxels of every z slice in turn, decoded (one slice in memory).
+    pub fn for_each_slice(
+        &self,
+        mut each: impl FnMut(&VoxelData) -> std::io::Result<()>,
+    ) -> Result<(), IoError> {
+        let [nx, ny, nz] = self.geometry.dims();
+        let mut file = &self.file;
+        std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(self.header))
+            .map_err(|e| IoError::os(&self.path, e))?;
+        let mut bytes = vec![0u8; nx * ny * self.voxel_type.size_bytes()];
+        for _ in 0..nz {
+            file.read_exact(&mut bytes).map_err(|e| IoError::os(&self.path, e))?;
+            each(&decode(&bytes, self.voxel_type, self.endian))
+                .map_err(|e| IoError::os(&self.path, e))?;
+        }
+        Ok(())
+    }
+
+    /// Writes the file to `out` as an attached-header NRRD (`nrrd`) or a little-endian raw
+    /// file, slice by slice, whole or not at all.
+    pub fn convert(
+        &self,
+        out: &Path,
+        nrrd: Option<&crate::nrrd::NrrdWriteOptions>,
+    ) -> Result<(), IoError> {
+        use std::io::Write;
+        let mut failure = None;
+        crate::atomic::write_atomically(out, |w| {
+            let gzip = nrrd.is_some_and(|o| o.encoding == crate::nrrd::NrrdEncoding::Gzip);
+            if let Some(options) = nrrd {
+                let header = crate::nrrd::nrrd_header_for(&self.geometry, self.voxel_type, options);
+                w.write_all(header.as_bytes())?;
+            }
+            let result = if gzip {
+                let mut gz = flate2::write::GzEncoder::new(w, flate2::Compression::default());
+                let r = self.for_each_slice(|d| crate::nrrd::write_voxels(&mut gz, d));
+                gz.finish()?;
+                r
+            } else {
+                self.for_each_slice(|d| crate::nrrd::write_voxels(w, d))
+            };
+            result.map_err(|e| {
+                failure = Some(e);
+                std::io::Error::other("reading the input failed")
+            })
+        })
+        .map_err(|e| failure.take().unwrap_or(e))
+    }
+
+    /// The histogram of every voxel over `range` in `bins` bins, in one pass slice by slice.
+    pub fn histogram(&self, range: ValueRange, bins: usize) -> Result<Histogram, IoError> {
+        let [nx, ny, nz] = self.geometry.dims();
+        let mut file = &self.file;
+        std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(self.header))
+            .map_err(|e| IoError::os(&self.path, e))?;
+        let mut bytes = vec![0u8; nx * ny * self.voxel_type.size_bytes()];
+        let mut total: Option<Histogram> = None;
+        for _ in 0..nz {
+            file.read_exact(&mut bytes).map_err(|e| IoError::os(&self.path, e))?;
+            let data = decode(&bytes, self.voxel_type, self.endian);
+            let h = with_voxels!(&data, v => Histogram::of(v, range, bins));
+            match &mut total {
+                None => total = Some(h),
+                Some(t) => t.counts.iter_mut().zip(&h.counts).for_each(|(a, b)| *a += b),
+            }
+        }
+        Ok(total.unwrap_or(Histogram {
+            min: range.min,
+            max: range.max,
+            counts: vec![0; bins.max(1)],
+        }))
+    }
+
     /// One pass over the file, z slice by z slice.
     fn scan(&self, grid: &BrickGrid, ghost: usize) -> Result<Summary, IoError> {
         let dims = self.geometry.dims();
@@ -249,6 +322,7 @@ mod tests {
         let cache = dir.join("cache");
         let summary = file.summary(&grid, 1, Some(&cache)).unwrap();
         assert_eq!(summary.range(), whole.value_range());
+        assert_eq!(file.histogram(whole.value_range(), 7).unwrap(), whole.histogram(7));
         for (i, brick) in grid.bricks().enumerate() {
             let held = brick.held(1, whole.dims());
             let read = file.read_region(&held).unwrap();

@@ -18,14 +18,34 @@ pub struct ConvertCommand {
     /// NRRD output: raw or gzip
     #[arg(long, default_value = "raw")]
     encoding: NrrdEncoding,
+    /// Inputs whose voxels take more are converted in a stream (raw to .nrrd or .raw), never read whole [default: half of the available memory]
+    #[arg(long, value_parser = crate::large::parse_size)]
+    memory_limit: Option<u64>,
 }
 
 impl ConvertCommand {
     /// Reads and writes.
     pub fn run(self) -> Result<()> {
-        let opened = self.input.opened()?;
         let name =
             self.output.file_name().and_then(|n| n.to_str()).unwrap_or("").to_ascii_lowercase();
+        let (limit, _) = crate::large::memory_limit(self.memory_limit);
+        if let Some(file) = crate::large::oversized(&self.input.scene(), limit)? {
+            // The voxels in a stream, one z slice at a time.
+            if name.ends_with(".nrrd") {
+                let options = NrrdWriteOptions { encoding: self.encoding, space: None };
+                file.convert(&self.output, Some(&options))?;
+            } else if name.ends_with(".raw") {
+                file.convert(&self.output, None)?;
+            } else {
+                bail!(
+                    "{}: an input above the memory limit ({}) converts to .nrrd or .raw only",
+                    self.output.display(),
+                    crate::large::show_size(limit)
+                );
+            }
+            return Ok(());
+        }
+        let opened = self.input.opened()?;
         let volume = &opened.volume;
         if name.ends_with(".nrrd") {
             let options = NrrdWriteOptions { encoding: self.encoding, space: opened.space };

@@ -16,9 +16,12 @@ const BINS: usize = 16;
 pub struct InfoCommand {
     #[command(flatten)]
     scene: Scene,
-    /// Print JSON (keys dims, spacing, origin, direction, orientation, type, min, max, mean, histogram)
+    /// Print JSON (keys dims, spacing, origin, direction, orientation, type, min, max, mean, histogram, memory)
     #[arg(long)]
     json: bool,
+    /// Inputs whose voxels take more are read in a stream (raw), never whole [default: half of the available memory]
+    #[arg(long, value_parser = crate::large::parse_size)]
+    memory_limit: Option<u64>,
 }
 
 impl InfoCommand {
@@ -27,16 +30,44 @@ impl InfoCommand {
         if self.list_dicom_series()? {
             return Ok(());
         }
-        // Opened (not just the volume): the format and its patient space give the orientation.
-        let opened = self.scene.open_volume().map_err(cli)?;
-        for warning in &opened.warnings {
-            eprintln!("warning: {}: {warning}", self.scene.input.as_deref().unwrap_or_default());
-        }
-        let orientation = opened.orientation();
-        let volume = opened.volume;
-        let g = volume.geometry();
-        let r = volume.value_range();
-        let hist = volume.histogram(BINS);
+        let (limit, why) = crate::large::memory_limit(self.memory_limit);
+        let streamed = crate::large::oversized(&self.scene, limit)?;
+        let memory = json!({
+            "limit": limit,
+            "limit-from": why,
+            "renders": if streamed.is_some() { "brick by brick" } else { "in memory" },
+        });
+        let (g, voxel_type, r, hist, orientation) = match &streamed {
+            Some(file) => {
+                // Streamed: the range from the cached summary pass, the histogram in a second.
+                let grid = voxcast::volume::BrickGrid::new(
+                    file.geometry().dims(),
+                    voxcast::volume::DEFAULT_BRICK,
+                )?;
+                let summary = file.summary(&grid, 0, crate::large::cache_dir().as_deref())?;
+                let hist = file.histogram(summary.range(), BINS)?;
+                (file.geometry().clone(), file.voxel_type(), summary.range(), hist, None)
+            }
+            None => {
+                // Opened (not just the volume): the format and its patient space give the
+                // orientation.
+                let opened = self.scene.open_volume().map_err(cli)?;
+                for warning in &opened.warnings {
+                    let input = self.scene.input.as_deref().unwrap_or_default();
+                    eprintln!("warning: {input}: {warning}");
+                }
+                let orientation = opened.orientation();
+                let v = opened.volume;
+                (
+                    v.geometry().clone(),
+                    v.voxel_type(),
+                    v.value_range(),
+                    v.histogram(BINS),
+                    orientation,
+                )
+            }
+        };
+        let g = &g;
         if self.json {
             let out = json!({
                 "dims": g.dims(),
@@ -44,11 +75,12 @@ impl InfoCommand {
                 "origin": g.origin(),
                 "direction": g.direction(),
                 "orientation": orientation,
-                "type": volume.voxel_type().name(),
+                "type": voxel_type.name(),
                 "min": r.min,
                 "max": r.max,
                 "mean": r.mean,
                 "histogram": { "min": hist.min, "max": hist.max, "counts": hist.counts },
+                "memory": memory,
             });
             outln!("{}", serde_json::to_string_pretty(&out)?);
             return Ok(());
@@ -61,7 +93,7 @@ impl InfoCommand {
         if let Some(code) = &orientation {
             outln!("orientation {code}");
         }
-        outln!("type      {}", volume.voxel_type());
+        outln!("type      {voxel_type}");
         outln!("min       {}", r.min);
         outln!("max       {}", r.max);
         outln!("mean      {:.6}", r.mean);
@@ -73,6 +105,8 @@ impl InfoCommand {
             let bar = "#".repeat(((count as f64 / peak as f64) * 40.0).ceil() as usize);
             outln!("  {lo:>12.4} {count:>12} {bar}");
         }
+        let renders = if streamed.is_some() { "brick by brick" } else { "in memory" };
+        outln!("memory    limit {} ({why}): renders {renders}", crate::large::show_size(limit));
         Ok(())
     }
 }

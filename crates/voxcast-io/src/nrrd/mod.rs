@@ -43,7 +43,9 @@ mod header;
 mod write;
 
 pub use header::{parse_type, read_header, DataFiles, Header};
-pub use write::{nrrd_header, write_nrrd, write_voxels, NrrdEncoding, NrrdWriteOptions};
+pub use write::{
+    nrrd_header, nrrd_header_for, write_nrrd, write_voxels, NrrdEncoding, NrrdWriteOptions,
+};
 
 use std::path::{Path, PathBuf};
 

@@ -58,7 +58,15 @@ fn type_name(data: &VoxelData) -> &'static str {
 
 /// The header text, through the blank line that ends it.
 pub fn nrrd_header(volume: &Volume, options: &NrrdWriteOptions) -> String {
-    let g = volume.geometry();
+    nrrd_header_for(volume.geometry(), volume.voxel_type(), options)
+}
+
+/// [`nrrd_header`] of voxels of `voxel_type` on `g` (a volume not held in memory).
+pub fn nrrd_header_for(
+    g: &voxcast::Geometry,
+    voxel_type: voxcast::VoxelType,
+    options: &NrrdWriteOptions,
+) -> String {
     let [nx, ny, nz] = g.dims();
     let d = g.direction();
     let s = g.spacing();
@@ -77,7 +85,7 @@ pub fn nrrd_header(volume: &Volume, options: &NrrdWriteOptions) -> String {
          space directions: {} {} {}\nkinds: domain domain domain\nendian: little\nencoding: {encoding}\n\
          space origin: ({},{},{})\n\n",
         env!("CARGO_PKG_VERSION"),
-        type_name(volume.data()),
+        type_name(&VoxelData::from_f32(voxel_type, std::iter::empty())),
         vector(0),
         vector(1),
         vector(2),
