@@ -197,7 +197,8 @@ fn a_2_gib_raw_file_renders_out_of_core_within_the_memory_limit() {
         info["histogram"]["counts"].as_array().unwrap().iter().map(|c| c.as_u64().unwrap()).sum();
     assert_eq!(counts, 1 << 30);
     let nrrd = dir.join("ball.nrrd");
-    streamed(&["convert", input.to_str().unwrap(), nrrd.to_str().unwrap()]);
+    // Gzip: the output stays small on disk; its trailer holds the bytes it inflates to.
+    streamed(&["convert", input.to_str().unwrap(), nrrd.to_str().unwrap(), "--encoding", "gzip"]);
     let header = {
         use std::io::Read;
         let mut h = vec![0u8; 400];
@@ -209,6 +210,11 @@ fn a_2_gib_raw_file_renders_out_of_core_within_the_memory_limit() {
         header.contains("sizes: 1024 1024 1024") && header.contains("type: ushort"),
         "{header}"
     );
-    assert_eq!(std::fs::metadata(&nrrd).unwrap().len(), header_len + (2 << 30));
+    assert!(header.contains("encoding: gzip"), "{header}");
+    let bytes = std::fs::read(&nrrd).unwrap();
+    let body = header_len as usize;
+    assert_eq!(&bytes[body..body + 2], &[0x1f, 0x8b], "a gzip stream");
+    let inflated = u32::from_le_bytes(bytes[bytes.len() - 4..].try_into().unwrap());
+    assert_eq!(inflated, (2u64 << 30) as u32, "the stream inflates to 2 GiB (mod 2^32)");
     std::fs::remove_dir_all(&dir).unwrap();
 }
