@@ -62,8 +62,14 @@ pub(crate) fn render(
     plan.render(
         |_| true,
         |brick| {
+            let held = brick.held(ghost, volume.dims());
+            if (0..3).all(|a| held[a] == (0..volume.dims()[a])) {
+                // A brick that holds the whole grid is the volume: its voxels and the
+                // skipping data already built for it, shared.
+                return Ok(volume.clone());
+            }
             volume
-                .region(&brick.held(ghost, volume.dims()))
+                .region(&held)
                 .map_err(|e| RenderError::BrickVoxels { index: brick.index, why: e.to_string() })
         },
         &mut |_, _| {},
