@@ -94,10 +94,30 @@ pub fn oversized(scene: &Scene, limit: u64) -> Result<Option<RawBricks>> {
     let raw = options.is_given()
         || path.extension().is_some_and(|e| e.eq_ignore_ascii_case("raw"))
             && voxcast_io::raw::layout_from_name(path).is_some();
+    let nrrd = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("nrrd") || e.eq_ignore_ascii_case("nhdr"));
+    if nrrd && !raw {
+        // Raw-encoded NRRD in one file: its voxels read in place, as a raw file's.
+        let placed = voxcast_io::nrrd::placement(path)?;
+        let bytes = |p: &voxcast_io::bricks::Placement| {
+            p.geometry.voxel_count() as u64 * p.voxel_type.size_bytes() as u64
+        };
+        return match placed {
+            Some(p) if bytes(&p) > limit => Ok(Some(RawBricks::at(p)?)),
+            Some(_) => Ok(None),
+            None if meta.len() > limit => bail!(
+                "{input} is {} on disk, above the memory limit of {}: only raw-encoded NRRD of u8, u16, i16 or f32 in one file is read brick by brick (raise --memory-limit)",
+                show_size(meta.len()),
+                show_size(limit)
+            ),
+            None => Ok(None),
+        };
+    }
     if !raw {
         if meta.len() > limit {
             bail!(
-                "{input} is {} on disk, above the memory limit of {}: only raw files are read brick by brick yet (convert it to raw, or raise --memory-limit)",
+                "{input} is {} on disk, above the memory limit of {}: only raw files and raw-encoded NRRD are read brick by brick yet (convert it, or raise --memory-limit)",
                 show_size(meta.len()),
                 show_size(limit)
             );

@@ -218,3 +218,49 @@ fn a_2_gib_raw_file_renders_out_of_core_within_the_memory_limit() {
     assert_eq!(inflated, (2u64 << 30) as u32, "the stream inflates to 2 GiB (mod 2^32)");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A raw-encoded NRRD above the limit renders brick by brick from the file, as in memory;
+/// a gzip-encoded one is refused, naming the limit.
+#[test]
+fn a_raw_nrrd_renders_out_of_core_and_a_gzip_one_is_refused() {
+    let dir = scratch("nrrd-out-of-core");
+    let (raw, gz) = (dir.join("ml.nrrd"), dir.join("ml-gz.nrrd"));
+    ok(&voxcast(&["convert", "phantom:marschner-lobb:48:u16", raw.to_str().unwrap()]));
+    ok(&voxcast(&[
+        "convert",
+        "phantom:marschner-lobb:48:u16",
+        gz.to_str().unwrap(),
+        "--encoding",
+        "gzip",
+    ]));
+    let common = [
+        "--shading",
+        "on",
+        "--azimuth",
+        "40",
+        "--elevation",
+        "15",
+        "--size",
+        "40x40",
+        "--depth",
+        "16",
+    ];
+    let (a, b) = (dir.join("a.png"), dir.join("b.png"));
+    let mut args =
+        vec!["render", raw.to_str().unwrap(), "--memory-limit", "200K", "-o", a.to_str().unwrap()];
+    args.extend_from_slice(&common);
+    let out = voxcast(&args);
+    ok(&out);
+    let mut args = vec!["render", raw.to_str().unwrap(), "-o", b.to_str().unwrap()];
+    args.extend_from_slice(&common);
+    ok(&voxcast(&args));
+    let d = png16_difference(&a, &b);
+    assert!(d <= 2, "out of core differs from in memory by {d}/65535");
+    let info = voxcast(&["info", raw.to_str().unwrap(), "--memory-limit", "200K"]);
+    ok(&info);
+    assert!(String::from_utf8_lossy(&info.stdout).contains("renders brick by brick"));
+    refused(
+        &["render", gz.to_str().unwrap(), "--memory-limit", "1K", "-o", a.to_str().unwrap()],
+        "memory limit",
+    );
+}

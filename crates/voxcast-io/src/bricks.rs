@@ -66,7 +66,42 @@ struct Cached {
     summary: Summary,
 }
 
+/// Where a file's voxels lie, uncompressed and in order (x fastest): what a header-and-raw
+/// format's header says ([`crate::nrrd::placement`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Placement {
+    /// The file that holds the voxels.
+    pub file: PathBuf,
+    /// Where they begin.
+    pub offset: u64,
+    /// The grid.
+    pub geometry: Geometry,
+    /// Their type.
+    pub voxel_type: VoxelType,
+    /// Their byte order.
+    pub endian: Endian,
+}
+
 impl RawBricks {
+    /// The voxels `placement` describes, the file's size checked against them.
+    pub fn at(placement: Placement) -> Result<Self, IoError> {
+        let Placement { file: path, offset, geometry, voxel_type, endian } = placement;
+        let file = File::open(&path).map_err(|e| IoError::os(&path, e))?;
+        let found = file.metadata().map_err(|e| IoError::os(&path, e))?.len();
+        let need = (geometry.voxel_count() as u64)
+            .checked_mul(voxel_type.size_bytes() as u64)
+            .and_then(|b| b.checked_add(offset));
+        if need.is_none_or(|n| found < n) {
+            return Err(IoError::SizeMismatch {
+                path,
+                expected: need.unwrap_or(u64::MAX),
+                found,
+                what: format!("{:?} {voxel_type} voxels from byte {offset}", geometry.dims()),
+            });
+        }
+        Ok(RawBricks { path, file, geometry, voxel_type, header: offset, endian })
+    }
+
     /// Opens `path` with the layout `options` gives (or its name), checking its size.
     pub fn open(path: &Path, options: &RawOptions) -> Result<Self, IoError> {
         let (file, layout) = open_raw(path, options)?;

@@ -55,7 +55,7 @@ use crate::limits::Limits;
 use crate::opened::{geometry_from_axes, Opened};
 use crate::payload::{read_values, Encoding, Skip, Values};
 use crate::raw::Endian;
-use crate::scalar::decode_scalars;
+use crate::scalar::{decode_scalars, ScalarType};
 use crate::IoError;
 
 /// The format's name in messages.
@@ -124,6 +124,52 @@ pub fn read_nrrd(path: &Path, limits: &Limits) -> Result<Opened, IoError> {
     drop(bytes);
     let volume = Volume::new(layout.geometry, data)?;
     Ok(Opened { volume, format: FORMAT, space: header.anatomical, warnings })
+}
+
+/// Where an NRRD's voxels lie, when they can be read in place a box at a time: raw
+/// encoding of a type voxcast keeps natively (uchar, ushort, short, float), in one file
+/// (attached, or one detached file), without line skips. `None` otherwise (the volume is
+/// then read whole).
+pub fn placement(path: &Path) -> Result<Option<crate::bricks::Placement>, IoError> {
+    let header = read_header(path)?;
+    let voxel_type = match header.ty {
+        ScalarType::U8 => voxcast::VoxelType::U8,
+        ScalarType::U16 => voxcast::VoxelType::U16,
+        ScalarType::I16 => voxcast::VoxelType::I16,
+        ScalarType::F32 => voxcast::VoxelType::F32,
+        _ => return Ok(None),
+    };
+    if header.encoding != Encoding::Raw || header.line_skip != 0 {
+        return Ok(None);
+    }
+    let (file, offset) = match &header.data {
+        DataFiles::Attached { offset } => (path.to_path_buf(), *offset),
+        DataFiles::Detached { files, .. } if files.len() == 1 => (files[0].clone(), 0),
+        DataFiles::Detached { .. } => return Ok(None),
+    };
+    let mut warnings = Vec::new();
+    let limits = Limits { max_voxels: u64::MAX, max_bytes: u64::MAX };
+    let layout = Layout::of(path, &header, &limits, &mut warnings)?;
+    let bytes = layout.geometry.voxel_count() as u64 * voxel_type.size_bytes() as u64;
+    let offset = match header.byte_skip {
+        -1 => {
+            let len = std::fs::metadata(&file).map_err(|e| IoError::os(&file, e))?.len();
+            len.checked_sub(bytes).ok_or_else(|| IoError::SizeMismatch {
+                path: file.clone(),
+                expected: bytes,
+                found: len,
+                what: "the voxels the header names".into(),
+            })?
+        }
+        skip => offset + skip as u64,
+    };
+    Ok(Some(crate::bricks::Placement {
+        file,
+        offset,
+        geometry: layout.geometry,
+        voxel_type,
+        endian: header.endian.unwrap_or(Endian::Little),
+    }))
 }
 
 /// Checks that `n` data files share the values evenly (and as `subdim` says).
