@@ -85,6 +85,7 @@ pub(super) fn render_lattice(context: &FrameContext<'_>, lattice: Lattice) -> Re
             .then(|| context.volume.macrocells()),
         lattice,
         window: None,
+        partial: false,
     };
     if let Some(rendered) = super::packet::try_render(&frame) {
         return rendered;
@@ -94,17 +95,19 @@ pub(super) fn render_lattice(context: &FrameContext<'_>, lattice: Lattice) -> Re
 
 /// One brick's partial image: the samples of the whole volume's rays that `window`'s brick
 /// owns, taken from `brick` (its voxels with their ghosts), each pixel as the mode's partial
-/// ([`super::bricks`]). `context` gives the whole volume's tables, value range and gradient
+/// ([`super::bricks`]); without a window, `brick` is the whole volume (the one brick of its
+/// grid) and every sample is taken as the whole-volume frame takes it. `context` gives the whole volume's tables, value range and gradient
 /// threshold, `window` its grid; `settings` are the frame's with a transparent background.
 pub(super) fn render_window(
     context: &FrameContext<'_>,
     settings: &RenderSettings,
     tables: &FrameTables,
     brick: &Volume,
-    window: &Window<'_>,
+    window: Option<&Window<'_>>,
 ) -> Rendered {
     let ray = settings.strategy.ray_casting().unwrap_or_default();
-    let space = RaySpace::new(window.grid, context.step, &settings.clip);
+    let grid = window.map_or(brick.geometry(), |w| w.grid);
+    let space = RaySpace::new(grid, context.step, &settings.clip);
     let hits = hit_box(context.camera, &space);
     let frame = Frame {
         context,
@@ -119,7 +122,8 @@ pub(super) fn render_window(
         cancel: context.cancel,
         macrocells: (ray.empty_space_skipping || ray.adaptive_step).then(|| brick.macrocells()),
         lattice: Lattice::ALL,
-        window: Some(window),
+        window,
+        partial: true,
     };
     if let Some(rendered) = super::packet::try_render(&frame) {
         return rendered;
@@ -156,6 +160,9 @@ pub(super) struct Frame<'a> {
     pub lattice: Lattice,
     /// A brick's window on the whole volume's sample lattice: `None` for the whole volume.
     pub window: Option<&'a Window<'a>>,
+    /// Pixels as partial images ([`super::bricks`]): projections keep their reducer's
+    /// state rather than its value through the TF.
+    pub partial: bool,
 }
 
 /// Associated RGBA pixels (row 0 at the top) and the frame's counts.
@@ -202,9 +209,7 @@ impl Frame<'_> {
             Mode::Mip => self.project::<S, Maximum>(sampler),
             Mode::Minip => self.project::<S, Minimum>(sampler),
             Mode::Average => self.project::<S, Mean>(sampler),
-            Mode::Lmip { .. } if self.window.is_some() => {
-                self.project::<S, LocalMaximumPart>(sampler)
-            }
+            Mode::Lmip { .. } if self.partial => self.project::<S, LocalMaximumPart>(sampler),
             Mode::Lmip { .. } => self.project::<S, LocalMaximum>(sampler),
             Mode::Iso(surfaces) => {
                 let mut surfaces = surfaces.clone();
@@ -235,7 +240,7 @@ impl Frame<'_> {
             lut: self.lut,
             background: self.settings.background,
             threshold: self.settings.mode.lmip_threshold(),
-            partial: self.window.is_some(),
+            partial: self.partial,
             reducer: PhantomData,
         };
         // The reducers that can skip judge blocks by their range alone.

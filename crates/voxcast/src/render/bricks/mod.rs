@@ -224,9 +224,14 @@ impl Plan<'_> {
             let tint_rgb = self.tint.then(|| brick_colour(&brick));
             let window =
                 Window { grid: self.grid, brick, offset, before, after, pixels, width, opaque };
-            let (parts, n) = raycast::render_window(frame, &settings, &tables, &voxels, &window)?;
+            // The one brick of a grid that holds all of it is the whole volume: its frame,
+            // partial, with every fast path of the whole volume.
+            let whole = self.bricks.len() == 1 && voxels.dims() == self.bricks.dims();
+            let window = (!whole).then_some(window);
+            let (parts, n) =
+                raycast::render_window(frame, &settings, &tables, &voxels, window.as_ref())?;
             stats.merge(&n);
-            image.add(&parts, width, &window, tint_rgb);
+            image.add(&parts, width, pixels, tint_rgb);
         }
         progress(total, total);
         let pixels = image.finish(frame, &tables.lut);
@@ -333,9 +338,9 @@ impl Accumulator {
     }
 
     /// Adds the partial image of the next brick (behind those before), its pixels inside
-    /// `window.pixels`; `tint` recolours it.
-    fn add(&mut self, parts: &[Vec4], width: usize, window: &Window, tint: Option<Vec3>) {
-        let [x0, y0, x1, y1] = window.pixels;
+    /// `pixels` (`[x0, y0, x1, y1)`); `tint` recolours it.
+    fn add(&mut self, parts: &[Vec4], width: usize, pixels: [usize; 4], tint: Option<Vec3>) {
+        let [x0, y0, x1, y1] = pixels;
         for y in y0..y1 {
             for x in x0..x1 {
                 let i = y * width + x;
