@@ -64,8 +64,10 @@ pub(crate) fn render(
         |brick| {
             let held = brick.held(ghost, volume.dims());
             if (0..3).all(|a| held[a] == (0..volume.dims()[a])) {
-                // A brick that holds the whole grid is the volume: its voxels and the
-                // skipping data already built for it, shared.
+                // A brick that holds the whole grid is the volume: its voxels and its
+                // skipping data, built on the volume itself (kept for the next frame) and
+                // shared by the clone.
+                let _ = (volume.macrocells(), volume.fine_cells());
                 return Ok(volume.clone());
             }
             volume

@@ -233,11 +233,13 @@ unsafe fn trace_lanes<L: Lanes>(
         skipped: zero,
         done,
     };
-    // (A brick's lanes start at different indices: each takes its own blocks.)
+    // (A brick's lanes march together only where they start at one index of the lattice.)
+    let first = lanes.iter().find(|l| l.count > 0).map_or(0, |l| l.first);
+    let one_start = lanes.iter().all(|l| l.count == 0 || l.first == first);
     let together = kernel
         .skip
         .as_ref()
-        .filter(|_| rays.window.is_none())
+        .filter(|_| one_start)
         .and_then(|g| Some((g, together(lanes, max_count)?)));
     // SAFETY (both): AVX2 present and `data` as the contract says.
     match together {
@@ -278,10 +280,11 @@ fn together(lanes: &[LaneIn; LANES], max_count: u32) -> Option<(LaneIn, usize)> 
         start: (s0 + s1) * 0.5,
         step: (d0 + d1) * 0.5,
         count: max_count,
-        first: 0,
+        first: live().next().map_or(0, |l| l.first),
         light: Vec3::ZERO,
     };
-    let n = max_count as f32;
+    // (A brick's lanes share their first index: their positions reach index first + n.)
+    let n = (lead.first + max_count) as f32;
     let reach = live()
         .map(|l| ((l.start - lead.start).abs() + (l.step - lead.step).abs() * n).max_element())
         .fold(0.0f32, f32::max);
@@ -296,6 +299,9 @@ fn together(lanes: &[LaneIn; LANES], max_count: u32) -> Option<(LaneIn, usize)> 
 struct Lead<'a> {
     start: [F; 3],
     step: [F; 3],
+    /// A brick's packet: the lanes' common first index (in every vector lane: they are the
+    /// leader's consecutive samples) and the brick's offset.
+    window: Option<(F, [F; 3])>,
     hi: [F; 3],
     cell_hi: [I; 3],
     last_block: [I; 3],
@@ -307,11 +313,17 @@ struct Lead<'a> {
 
 impl<'a> Lead<'a> {
     #[target_feature(enable = "avx2")]
-    fn new(grid: &super::SkipLanes, seen: &'a [u8], lane: &LaneIn) -> Self {
+    fn new(
+        grid: &super::SkipLanes,
+        seen: &'a [u8],
+        lane: &LaneIn,
+        window: Option<(F, [F; 3])>,
+    ) -> Self {
         let [dx, dy, _] = grid.fine_dims.map(|n| n as i32);
         Lead {
             start: [0, 1, 2].map(|a| splat(lane.start[a])),
             step: [0, 1, 2].map(|a| splat(lane.step[a])),
+            window,
             hi: grid.hi.map(|h| splat(h)),
             cell_hi: grid.cell_hi.map(|c| _mm256_set1_epi32(c)),
             last_block: grid.fine_dims.map(|n| _mm256_set1_epi32(n as i32 - 1)),
@@ -334,8 +346,16 @@ impl<'a> Lead<'a> {
             _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
         );
         let t = _mm256_cvtepi32_ps(index);
+        let t = match &self.window {
+            Some((first, _)) => _mm256_add_ps(t, *first),
+            None => t,
+        };
         let b = [0, 1, 2].map(|a| {
             let p = _mm256_add_ps(self.start[a], _mm256_mul_ps(self.step[a], t));
+            let p = match &self.window {
+                Some((_, offset)) => _mm256_sub_ps(p, offset[a]),
+                None => p,
+            };
             let x = _mm256_min_ps(_mm256_max_ps(p, zero), self.hi[a]);
             let cell = _mm256_min_epi32(_mm256_cvttps_epi32(x), self.cell_hi[a]);
             _mm256_min_epi32(_mm256_srli_epi32::<SHIFT>(cell), self.last_block[a])
@@ -376,7 +396,8 @@ unsafe fn march_together<L: Lanes>(
     st: &mut Steps,
 ) {
     const WINDOW: u32 = 32;
-    let lead = Lead::new(grid, seen, lead);
+    let window = rays.window.as_ref().map(|(_, offset)| (splat(lead.first as f32), *offset));
+    let lead = Lead::new(grid, seen, lead, window);
     let mut s = 0u32;
     while s < max_count {
         let window = (max_count - s).min(WINDOW);
