@@ -264,21 +264,15 @@ impl RawBricks {
 
     /// The histogram of every voxel over `range` in `bins` bins, in one pass slice by slice.
     pub fn histogram(&self, range: ValueRange, bins: usize) -> Result<Histogram, IoError> {
-        let [nx, ny, nz] = self.geometry.dims();
-        let mut file = &self.file;
-        std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(self.header))
-            .map_err(|e| IoError::os(&self.path, e))?;
-        let mut bytes = vec![0u8; nx * ny * self.voxel_type.size_bytes()];
         let mut total: Option<Histogram> = None;
-        for _ in 0..nz {
-            file.read_exact(&mut bytes).map_err(|e| IoError::os(&self.path, e))?;
-            let data = decode(&bytes, self.voxel_type, self.endian);
-            let h = with_voxels!(&data, v => Histogram::of(v, range, bins));
+        self.for_each_slice(|data| {
+            let h = with_voxels!(data, v => Histogram::of(v, range, bins));
             match &mut total {
                 None => total = Some(h),
                 Some(t) => t.counts.iter_mut().zip(&h.counts).for_each(|(a, b)| *a += b),
             }
-        }
+            Ok(())
+        })?;
         Ok(total.unwrap_or(Histogram {
             min: range.min,
             max: range.max,
@@ -289,18 +283,12 @@ impl RawBricks {
     /// One pass over the file, z slice by z slice.
     fn scan(&self, grid: &BrickGrid, ghost: usize) -> Result<Summary, IoError> {
         let dims = self.geometry.dims();
-        let [nx, ny, nz] = dims;
+        let [nx, ny, _] = dims;
         let bricks: Vec<[Range<usize>; 3]> = grid.bricks().map(|b| b.held(ghost, dims)).collect();
         let mut spans = vec![Span::EMPTY; bricks.len()];
         let (mut lo, mut hi, mut sum, mut n) = (f32::INFINITY, f32::NEG_INFINITY, 0.0f64, 0u64);
-        let size = self.voxel_type.size_bytes();
-        let mut file = &self.file;
-        std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(self.header))
-            .map_err(|e| IoError::os(&self.path, e))?;
-        let mut bytes = vec![0u8; nx * ny * size];
-        for k in 0..nz {
-            file.read_exact(&mut bytes).map_err(|e| IoError::os(&self.path, e))?;
-            let data = decode(&bytes, self.voxel_type, self.endian);
+        let mut k = 0;
+        self.for_each_slice(|data| {
             let slice: Vec<f32> = (0..nx * ny).map(|i| data.value_f32(i)).collect();
             // The slice's range and mean.
             let mut s = 0.0f64;
@@ -326,7 +314,9 @@ impl RawBricks {
                 }
                 spans[b] = span;
             }
-        }
+            k += 1;
+            Ok(())
+        })?;
         let (min, max, mean) =
             if n == 0 { (0.0, 0.0, 0.0) } else { (lo as f64, hi as f64, sum / n as f64) };
         Ok(Summary { min, max, mean, bricks: spans.iter().map(|s| [s.min, s.max]).collect() })

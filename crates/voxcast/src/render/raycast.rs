@@ -64,40 +64,18 @@ impl Lattice {
 
 /// Renders the pixels `lattice` selects (the others are left zero): associated RGBA.
 pub(super) fn render_lattice(context: &FrameContext<'_>, lattice: Lattice) -> Rendered {
-    let settings = context.settings;
-    let ray = settings.strategy.ray_casting().unwrap_or_default();
-    let geometry = context.geometry();
     let tables = context.tables(context.step);
-    let space = RaySpace::new(geometry, context.step, &settings.clip);
-    let hits = hit_box(context.camera, &space);
-    let frame = Frame {
-        context,
-        camera: context.camera,
-        space,
-        hits,
-        settings,
-        ray,
-        volume: context.volume,
-        tables: &tables,
-        lut: &tables.lut,
-        cancel: context.cancel,
-        macrocells: (ray.empty_space_skipping || ray.adaptive_step)
-            .then(|| context.volume.macrocells()),
-        lattice,
-        window: None,
-        partial: false,
-    };
-    if let Some(rendered) = super::packet::try_render(&frame) {
-        return rendered;
-    }
-    with_voxels!(context.volume.data(), v => frame.with_filter(VoxelGrid::new(v, geometry)))
+    let part =
+        Part { volume: context.volume, grid: context.geometry(), window: None, partial: false };
+    render_part(context, context.settings, &tables, part, lattice)
 }
 
 /// One brick's partial image: the samples of the whole volume's rays that `window`'s brick
 /// owns, taken from `brick` (its voxels with their ghosts), each pixel as the mode's partial
 /// ([`super::bricks`]); without a window, `brick` is the whole volume (the one brick of its
-/// grid) and every sample is taken as the whole-volume frame takes it. `context` gives the whole volume's tables, value range and gradient
-/// threshold, `window` its grid; `settings` are the frame's with a transparent background.
+/// grid) and every sample is taken as the whole-volume frame takes it. `context` gives the
+/// whole volume's tables, value range and gradient threshold, `window` its grid; `settings`
+/// are the frame's with a transparent background.
 pub(super) fn render_window(
     context: &FrameContext<'_>,
     settings: &RenderSettings,
@@ -105,10 +83,32 @@ pub(super) fn render_window(
     brick: &Volume,
     window: Option<&Window<'_>>,
 ) -> Rendered {
-    let ray = settings.strategy.ray_casting().unwrap_or_default();
     let grid = window.map_or(brick.geometry(), |w| w.grid);
-    let space = RaySpace::new(grid, context.step, &settings.clip);
+    let part = Part { volume: brick, grid, window, partial: true };
+    render_part(context, settings, tables, part, Lattice::ALL)
+}
+
+/// What a frame samples: the voxels held, the grid whose lattice the rays take, a brick's
+/// window on it, and whether pixels are partials.
+struct Part<'a> {
+    volume: &'a Volume,
+    grid: &'a Geometry,
+    window: Option<&'a Window<'a>>,
+    partial: bool,
+}
+
+/// Renders `part` with the packet kernel where it applies, else the scalar marcher.
+fn render_part(
+    context: &FrameContext<'_>,
+    settings: &RenderSettings,
+    tables: &FrameTables,
+    part: Part<'_>,
+    lattice: Lattice,
+) -> Rendered {
+    let ray = settings.strategy.ray_casting().unwrap_or_default();
+    let space = RaySpace::new(part.grid, context.step, &settings.clip);
     let hits = hit_box(context.camera, &space);
+    let volume = part.volume;
     let frame = Frame {
         context,
         camera: context.camera,
@@ -116,19 +116,19 @@ pub(super) fn render_window(
         hits,
         settings,
         ray,
-        volume: brick,
+        volume,
         tables,
         lut: &tables.lut,
         cancel: context.cancel,
-        macrocells: (ray.empty_space_skipping || ray.adaptive_step).then(|| brick.macrocells()),
-        lattice: Lattice::ALL,
-        window,
-        partial: true,
+        macrocells: (ray.empty_space_skipping || ray.adaptive_step).then(|| volume.macrocells()),
+        lattice,
+        window: part.window,
+        partial: part.partial,
     };
     if let Some(rendered) = super::packet::try_render(&frame) {
         return rendered;
     }
-    with_voxels!(brick.data(), v => frame.with_filter(VoxelGrid::new(v, brick.geometry())))
+    with_voxels!(volume.data(), v => frame.with_filter(VoxelGrid::new(v, volume.geometry())))
 }
 
 /// Orthographic views: the box of pixel coordinates outside which every ray misses the
