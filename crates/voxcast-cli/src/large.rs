@@ -9,7 +9,7 @@
 
 use std::io::IsTerminal;
 use std::ops::Range;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Result};
 
@@ -17,7 +17,8 @@ use voxcast::render::bricks::{ghost_layers, render_source, BrickSource};
 use voxcast::volume::{Brick, BrickGrid, Geometry, Span, ValueRange, VoxelType, DEFAULT_BRICK};
 use voxcast::{Image, RenderStats, Volume};
 use voxcast_io::bricks::{RawBricks, Summary};
-use voxcast_scene::Scene;
+use voxcast_io::IoError;
+use voxcast_scene::{Scene, SceneError};
 
 use crate::scene::cli;
 
@@ -81,53 +82,33 @@ pub fn show_size(bytes: u64) -> String {
     format!("{bytes} B")
 }
 
-/// The input when it must be rendered out of core (its voxels above `limit`): the raw file,
-/// open. `None` where it fits (or is not a file). Another format above the limit is refused.
+/// The input when it must be rendered out of core (its voxels above `limit`): its voxels,
+/// open where they lie in the file. `None` where they fit, or cannot be read in place (those
+/// are read whole, within the limit: [`open_in_memory`]).
 pub fn oversized(scene: &Scene, limit: u64) -> Result<Option<RawBricks>> {
     let Some(input) = scene.input.as_deref() else { return Ok(None) };
-    let path = Path::new(input);
-    let Ok(meta) = std::fs::metadata(path) else { return Ok(None) };
-    if !meta.is_file() {
+    let Some(p) = voxcast_io::open::placement(input, &scene.raw_options())? else {
         return Ok(None);
+    };
+    let bytes = p.geometry.voxel_count() as u64 * p.voxel_type.size_bytes() as u64;
+    Ok(if bytes > limit { Some(RawBricks::at(p)?) } else { None })
+}
+
+/// Opens the scene's input in memory, its voxels within `limit` (the memory limit), printing
+/// the reader's warnings. An input whose voxels need more is refused, saying which inputs
+/// render brick by brick instead.
+pub fn open_in_memory(scene: &Scene, limit: u64) -> Result<voxcast_io::Opened> {
+    let limits = voxcast_io::Limits::new(voxcast::volume::MAX_VOXELS, limit);
+    let opened = scene.open_volume_within(&limits).map_err(|e| match e {
+        SceneError::Input(IoError::LimitExceeded { .. }) => anyhow::anyhow!(
+            "{e} (the memory limit, --memory-limit): only uncompressed voxels of u8, u16, i16 or f32 in one file (raw, NRRD, MetaImage, NIfTI) are read brick by brick"
+        ),
+        other => crate::scene::cli(other),
+    })?;
+    for warning in &opened.warnings {
+        eprintln!("warning: {}: {warning}", scene.input.as_deref().unwrap_or_default());
     }
-    let options = scene.raw_options();
-    let raw = options.is_given()
-        || path.extension().is_some_and(|e| e.eq_ignore_ascii_case("raw"))
-            && voxcast_io::raw::layout_from_name(path).is_some();
-    let nrrd = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("nrrd") || e.eq_ignore_ascii_case("nhdr"));
-    if nrrd && !raw {
-        // Raw-encoded NRRD in one file: its voxels read in place, as a raw file's.
-        let placed = voxcast_io::nrrd::placement(path)?;
-        let bytes = |p: &voxcast_io::bricks::Placement| {
-            p.geometry.voxel_count() as u64 * p.voxel_type.size_bytes() as u64
-        };
-        return match placed {
-            Some(p) if bytes(&p) > limit => Ok(Some(RawBricks::at(p)?)),
-            Some(_) => Ok(None),
-            None if meta.len() > limit => bail!(
-                "{input} is {} on disk, above the memory limit of {}: only raw-encoded NRRD of u8, u16, i16 or f32 in one file is read brick by brick (raise --memory-limit)",
-                show_size(meta.len()),
-                show_size(limit)
-            ),
-            None => Ok(None),
-        };
-    }
-    if !raw {
-        if meta.len() > limit {
-            bail!(
-                "{input} is {} on disk, above the memory limit of {}: only raw files and raw-encoded NRRD are read brick by brick yet (convert it, or raise --memory-limit)",
-                show_size(meta.len()),
-                show_size(limit)
-            );
-        }
-        return Ok(None);
-    }
-    let file = RawBricks::open(path, &options)?;
-    let g = file.geometry();
-    let bytes = g.voxel_count() as u64 * file.voxel_type().size_bytes() as u64;
-    Ok((bytes > limit).then_some(file))
+    Ok(opened)
 }
 
 /// The brick side for `limit`: the one asked for, else the default halved until a brick
@@ -220,8 +201,9 @@ pub fn cache_dir() -> Option<PathBuf> {
     std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache").join("voxcast"))
 }
 
-/// Renders `file` out of core as `scene` asks, within `limit`.
-pub fn render(scene: &Scene, file: &RawBricks, limit: u64) -> Result<(Image, RenderStats)> {
+/// Renders `file` out of core as `scene` asks, within `limit`; with the image, the scene
+/// with every default made explicit (what `--save-scene` writes; the brick path on).
+pub fn render(scene: &Scene, file: &RawBricks, limit: u64) -> Result<(Image, RenderStats, Scene)> {
     let geometry = file.geometry().clone();
     let mut bricked = scene.clone();
     bricked.bricks = Some(true);
@@ -261,5 +243,8 @@ pub fn render(scene: &Scene, file: &RawBricks, limit: u64) -> Result<(Image, Ren
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    Ok(out)
+    let explicit = bricked
+        .explicit_parts(&geometry, &source.summary.range(), &resolved.camera)
+        .map_err(cli)?;
+    Ok((out.0, out.1, explicit))
 }

@@ -219,20 +219,22 @@ fn a_2_gib_raw_file_renders_out_of_core_within_the_memory_limit() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A raw-encoded NRRD above the limit renders brick by brick from the file, as in memory;
-/// a gzip-encoded one is refused, naming the limit.
+/// Raw-encoded NRRD, uncompressed NIfTI and MetaImage above the limit render brick by brick
+/// from the file, as in memory; gzip-encoded ones are refused, naming the limit.
 #[test]
-fn a_raw_nrrd_renders_out_of_core_and_a_gzip_one_is_refused() {
-    let dir = scratch("nrrd-out-of-core");
-    let (raw, gz) = (dir.join("ml.nrrd"), dir.join("ml-gz.nrrd"));
-    ok(&voxcast(&["convert", "phantom:marschner-lobb:48:u16", raw.to_str().unwrap()]));
-    ok(&voxcast(&[
-        "convert",
-        "phantom:marschner-lobb:48:u16",
-        gz.to_str().unwrap(),
-        "--encoding",
-        "gzip",
-    ]));
+fn header_formats_render_out_of_core_and_compressed_ones_are_refused() {
+    let dir = scratch("headers-out-of-core");
+    let phantom = "phantom:marschner-lobb:48:u16";
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    for name in ["ml.nrrd", "ml.nii", "ml.raw", "ml.nii.gz"] {
+        ok(&voxcast(&["convert", phantom, &path(name)]));
+    }
+    ok(&voxcast(&["convert", phantom, &path("ml-gz.nrrd"), "--encoding", "gzip"]));
+    std::fs::write(
+        dir.join("ml.mhd"),
+        "NDims = 3\nDimSize = 48 48 48\nElementSpacing = 1 1 1\nElementType = MET_USHORT\nElementDataFile = ml.raw\n",
+    )
+    .unwrap();
     let common = [
         "--shading",
         "on",
@@ -245,22 +247,38 @@ fn a_raw_nrrd_renders_out_of_core_and_a_gzip_one_is_refused() {
         "--depth",
         "16",
     ];
-    let (a, b) = (dir.join("a.png"), dir.join("b.png"));
-    let mut args =
-        vec!["render", raw.to_str().unwrap(), "--memory-limit", "200K", "-o", a.to_str().unwrap()];
-    args.extend_from_slice(&common);
-    let out = voxcast(&args);
-    ok(&out);
-    let mut args = vec!["render", raw.to_str().unwrap(), "-o", b.to_str().unwrap()];
+    let reference = path("in-memory.png");
+    let mut args = vec!["render", phantom, "-o", &reference];
     args.extend_from_slice(&common);
     ok(&voxcast(&args));
-    let d = png16_difference(&a, &b);
-    assert!(d <= 2, "out of core differs from in memory by {d}/65535");
-    let info = voxcast(&["info", raw.to_str().unwrap(), "--memory-limit", "200K"]);
-    ok(&info);
-    assert!(String::from_utf8_lossy(&info.stdout).contains("renders brick by brick"));
-    refused(
-        &["render", gz.to_str().unwrap(), "--memory-limit", "1K", "-o", a.to_str().unwrap()],
-        "memory limit",
-    );
+    for name in ["ml.nrrd", "ml.nii", "ml.mhd"] {
+        let input = path(name);
+        let out = path(&format!("{name}.png"));
+        let mut args = vec!["render", &input, "--memory-limit", "200K", "-o", &out];
+        args.extend_from_slice(&common);
+        ok(&voxcast(&args));
+        let d = png16_difference(Path::new(&out), Path::new(&reference));
+        assert!(d <= 2, "{name}: out of core differs from in memory by {d}/65535");
+        let info = voxcast(&["info", &input, "--memory-limit", "200K"]);
+        ok(&info);
+        assert!(
+            String::from_utf8_lossy(&info.stdout).contains("renders brick by brick"),
+            "{name}: info"
+        );
+    }
+    // --save-scene out of core writes the scene that renders the same picture in memory.
+    let (saved, again, first) = (path("saved.json"), path("again.png"), path("first.png"));
+    let input = path("ml.nii");
+    let mut args = vec!["render", &input, "--memory-limit", "200K", "-o", &first];
+    args.extend_from_slice(&["--save-scene", &saved]);
+    args.extend_from_slice(&common);
+    ok(&voxcast(&args));
+    ok(&voxcast(&["render", "--scene-file", &saved, "-o", &again, "--depth", "16"]));
+    let d = png16_difference(Path::new(&first), Path::new(&again));
+    assert!(d <= 2, "the saved scene renders differently in memory: {d}/65535");
+    // Compressed inputs are read whole, within the limit, or refused.
+    let out = path("refused.png");
+    for name in ["ml-gz.nrrd", "ml.nii.gz"] {
+        refused(&["render", &path(name), "--memory-limit", "1K", "-o", &out], "memory limit");
+    }
 }

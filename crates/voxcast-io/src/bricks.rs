@@ -1,7 +1,8 @@
-//! Out-of-core input: a raw file read brick by brick, never whole.
+//! Out-of-core input: a file's voxels read brick by brick, never whole.
 //!
-//! [`RawBricks`] opens a raw file (its size checked against its layout, as
-//! [`crate::raw::read_raw`] checks it) and reads any box of its voxels on its own, row by row
+//! [`RawBricks`] opens voxels that lie uncompressed and in order in a file — a raw file, or
+//! what a raw-encoded NRRD, MetaImage or NIfTI header places ([`crate::open::placement`]),
+//! the file's size checked against them — and reads any box of its voxels on its own, row by row
 //! with positioned reads, so that only the box is ever in memory. [`RawBricks::summary`]
 //! streams the file once, z slice by z slice, for the whole range of values and each brick's
 //! range over the voxels it holds (ghosts included), which tells a renderer which bricks a
@@ -19,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use voxcast::volume::{BrickGrid, Geometry, Histogram, Span, ValueRange, VoxelData, VoxelType};
 use voxcast::{with_voxels, Volume};
 
-use crate::raw::{decode, open_raw, Endian, RawOptions};
+use crate::raw::{decode, Endian, RawOptions};
 use crate::IoError;
 
 /// A raw file whose voxels are read a box at a time.
@@ -31,6 +32,7 @@ pub struct RawBricks {
     voxel_type: VoxelType,
     header: u64,
     endian: Endian,
+    space: Option<crate::AnatomicalSpace>,
 }
 
 /// What one streaming pass over the voxels finds: the whole range and each brick's.
@@ -80,12 +82,14 @@ pub struct Placement {
     pub voxel_type: VoxelType,
     /// Their byte order.
     pub endian: Endian,
+    /// The patient space the grid is in, where the header names one.
+    pub space: Option<crate::AnatomicalSpace>,
 }
 
 impl RawBricks {
     /// The voxels `placement` describes, the file's size checked against them.
     pub fn at(placement: Placement) -> Result<Self, IoError> {
-        let Placement { file: path, offset, geometry, voxel_type, endian } = placement;
+        let Placement { file: path, offset, geometry, voxel_type, endian, space } = placement;
         let file = File::open(&path).map_err(|e| IoError::os(&path, e))?;
         let found = file.metadata().map_err(|e| IoError::os(&path, e))?.len();
         let need = (geometry.voxel_count() as u64)
@@ -99,20 +103,12 @@ impl RawBricks {
                 what: format!("{:?} {voxel_type} voxels from byte {offset}", geometry.dims()),
             });
         }
-        Ok(RawBricks { path, file, geometry, voxel_type, header: offset, endian })
+        Ok(RawBricks { path, file, geometry, voxel_type, header: offset, endian, space })
     }
 
     /// Opens `path` with the layout `options` gives (or its name), checking its size.
     pub fn open(path: &Path, options: &RawOptions) -> Result<Self, IoError> {
-        let (file, layout) = open_raw(path, options)?;
-        Ok(RawBricks {
-            path: path.into(),
-            file,
-            geometry: layout.geometry,
-            voxel_type: layout.voxel_type,
-            header: options.header_bytes,
-            endian: options.endian,
-        })
+        Self::at(crate::raw::placement(path, options)?)
     }
 
     /// The grid.
@@ -123,6 +119,11 @@ impl RawBricks {
     /// The voxel type.
     pub fn voxel_type(&self) -> VoxelType {
         self.voxel_type
+    }
+
+    /// The patient space the grid is in, where the header names one.
+    pub fn space(&self) -> Option<crate::AnatomicalSpace> {
+        self.space
     }
 
     /// The bytes of the voxels `region` (half-open per axis) take in memory.

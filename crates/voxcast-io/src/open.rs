@@ -6,6 +6,7 @@ use std::path::Path;
 use voxcast::phantom::PhantomSpec;
 use voxcast::Volume;
 
+use crate::bricks::Placement;
 use crate::limits::Limits;
 use crate::opened::Opened;
 use crate::raw::{read_raw, RawOptions};
@@ -79,6 +80,38 @@ pub fn open(input: &str, raw: &RawOptions, limits: &Limits) -> Result<Opened, Io
             Some(Sniffed::VtkXml) => crate::vtk::read_vti(path, limits),
             None if has_dicm_magic(path) => open_dicom(path, raw, limits),
             None => Err(IoError::UnknownFormat { path: path.into() }),
+        },
+    }
+}
+
+/// Where `input`'s voxels lie, when they can be read in place a box at a time (what
+/// out-of-core rendering and streaming need), told apart as [`open`] tells formats apart:
+/// a raw file, raw-encoded NRRD in one file, binary uncompressed MetaImage in one file and
+/// uncompressed NIfTI, each of a type kept native (u8, u16, i16, f32). `Ok(None)` for a
+/// phantom, a folder and any other file or encoding, which only [`open`] reads; header
+/// errors are errors.
+pub fn placement(input: &str, raw: &RawOptions) -> Result<Option<Placement>, IoError> {
+    let path = Path::new(input);
+    if input.starts_with(PHANTOM_PREFIX) || !path.is_file() {
+        return Ok(None);
+    }
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = name.rsplit('.').next().unwrap_or("");
+    let raw_file = || crate::raw::placement(path, raw).map(Some);
+    match ext {
+        "raw" | "dat" | "bin" | "img8" | "img16" => raw_file(),
+        "nrrd" | "nhdr" => crate::nrrd::placement(path),
+        "mha" | "mhd" => crate::metaimage::placement(path),
+        "nii" | "hdr" => crate::nifti::placement(path, &nifti_options(raw)),
+        "img" if crate::nifti::has_header_beside(path) => {
+            crate::nifti::placement(path, &nifti_options(raw))
+        }
+        "gz" | "vtk" | "vti" | "dcm" | "tif" | "tiff" | "png" => Ok(None),
+        _ if raw.is_given() || crate::raw::layout_from_name(path).is_some() => raw_file(),
+        _ => match sniff(path) {
+            Some(Sniffed::Nrrd) => crate::nrrd::placement(path),
+            Some(Sniffed::MetaImage) => crate::metaimage::placement(path),
+            _ => Ok(None),
         },
     }
 }

@@ -113,6 +113,19 @@ pub(crate) struct RawLayout {
     pub data_bytes: usize,
 }
 
+/// Where a raw file's voxels lie (its size checked as [`read_raw`] checks it).
+pub fn placement(path: &Path, options: &RawOptions) -> Result<crate::bricks::Placement, IoError> {
+    let (_, layout) = open_raw(path, options)?;
+    Ok(crate::bricks::Placement {
+        file: path.into(),
+        offset: options.header_bytes,
+        geometry: layout.geometry,
+        voxel_type: layout.voxel_type,
+        endian: options.endian,
+        space: None,
+    })
+}
+
 /// Opens a raw file and checks that its size is the header plus the voxels its layout
 /// (from `options`, else from its name) asks for.
 pub(crate) fn open_raw(path: &Path, options: &RawOptions) -> Result<(File, RawLayout), IoError> {

@@ -282,8 +282,15 @@ impl Scene {
 
     /// Opens the input volume within the default limits, with the reader's warnings.
     pub fn open_volume(&self) -> Result<voxcast_io::Opened, SceneError> {
-        let limits = voxcast_io::Limits::default();
-        Ok(voxcast_io::open(self.input()?, &self.raw_options(), &limits)?)
+        self.open_volume_within(&voxcast_io::Limits::default())
+    }
+
+    /// Opens the input volume within `limits`, with the reader's warnings.
+    pub fn open_volume_within(
+        &self,
+        limits: &voxcast_io::Limits,
+    ) -> Result<voxcast_io::Opened, SceneError> {
+        Ok(voxcast_io::open(self.input()?, &self.raw_options(), limits)?)
     }
 
     /// The mode asked for (dvr when absent).

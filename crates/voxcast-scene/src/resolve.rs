@@ -315,7 +315,19 @@ impl Scene {
     /// `--save-scene` and the viewer's export write): the same image whatever the defaults
     /// become. The input keys and `tf` are kept as given.
     pub fn explicit(&self, volume: &Volume, camera: &Camera) -> Result<Scene, SceneError> {
-        let s = self.settings_for(volume)?;
+        self.explicit_parts(volume.geometry(), &volume.value_range(), camera)
+    }
+
+    /// [`Scene::explicit`] for a volume known by its grid and its values only (one read
+    /// brick by brick).
+    pub fn explicit_parts(
+        &self,
+        geometry: &Geometry,
+        range: &ValueRange,
+        camera: &Camera,
+    ) -> Result<Scene, SceneError> {
+        let s = self.settings_on(geometry)?;
+        s.validate_against(geometry, range)?;
         let mut out = self.clone();
         out.version = Some(SCENE_VERSION);
         out.mode = Some(s.mode.kind());

@@ -32,7 +32,7 @@ impl ConvertCommand {
         if let Some(file) = crate::large::oversized(&self.input.scene(), limit)? {
             // The voxels in a stream, one z slice at a time.
             if name.ends_with(".nrrd") {
-                let options = NrrdWriteOptions { encoding: self.encoding, space: None };
+                let options = NrrdWriteOptions { encoding: self.encoding, space: file.space() };
                 file.convert(&self.output, Some(&options))?;
             } else if name.ends_with(".raw") {
                 file.convert(&self.output, None)?;
@@ -45,7 +45,7 @@ impl ConvertCommand {
             }
             return Ok(());
         }
-        let opened = self.input.opened()?;
+        let opened = crate::large::open_in_memory(&self.input.scene(), limit)?;
         let volume = &opened.volume;
         if name.ends_with(".nrrd") {
             let options = NrrdWriteOptions { encoding: self.encoding, space: opened.space };

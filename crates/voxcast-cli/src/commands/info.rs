@@ -6,8 +6,6 @@ use serde_json::json;
 
 use voxcast_scene::Scene;
 
-use crate::scene::cli;
-
 /// Histogram bins printed.
 const BINS: usize = 16;
 
@@ -46,16 +44,15 @@ impl InfoCommand {
                 )?;
                 let summary = file.summary(&grid, 0, crate::large::cache_dir().as_deref())?;
                 let hist = file.histogram(summary.range(), BINS)?;
-                (file.geometry().clone(), file.voxel_type(), summary.range(), hist, None)
+                let orientation = file
+                    .space()
+                    .map(|s| voxcast_io::orientation_code(file.geometry().direction(), s));
+                (file.geometry().clone(), file.voxel_type(), summary.range(), hist, orientation)
             }
             None => {
                 // Opened (not just the volume): the format and its patient space give the
                 // orientation.
-                let opened = self.scene.open_volume().map_err(cli)?;
-                for warning in &opened.warnings {
-                    let input = self.scene.input.as_deref().unwrap_or_default();
-                    eprintln!("warning: {input}: {warning}");
-                }
+                let opened = crate::large::open_in_memory(&self.scene, limit)?;
                 let orientation = opened.orientation();
                 let v = opened.volume;
                 (

@@ -6,10 +6,10 @@ use clap::Args;
 
 use voxcast::volume::VoxelType;
 use voxcast::Volume;
-use voxcast_io::{Endian, Opened};
+use voxcast_io::Endian;
 use voxcast_scene::{parse, Scene};
 
-use crate::scene::{cli, open_volume};
+use crate::scene::open_volume;
 
 /// The volume to read: the input options `render` takes, without its rendering options.
 #[derive(Debug, Clone, Args)]
@@ -58,15 +58,5 @@ impl VolumeInput {
     /// Opens the volume, as `render` does.
     pub fn open(&self) -> Result<Volume> {
         open_volume(&self.scene())
-    }
-
-    /// Opens the volume with what its file says of it (its patient space), printing the
-    /// reader's warnings.
-    pub fn opened(&self) -> Result<Opened> {
-        let opened = self.scene().open_volume().map_err(cli)?;
-        for warning in &opened.warnings {
-            eprintln!("warning: {}: {warning}", self.input);
-        }
-        Ok(opened)
     }
 }

@@ -10,7 +10,7 @@ use voxcast_io::png::{write_png, BitDepth};
 use voxcast_scene::Scene;
 
 use super::with_threads;
-use crate::scene::{cli, load, open_volume};
+use crate::scene::{cli, load};
 
 /// Arguments of `voxcast render`.
 #[derive(Debug, Args)]
@@ -43,28 +43,30 @@ impl RenderCommand {
         let scene = load(&self.scene, self.scene_file.as_deref())?;
         let (limit, _) = crate::large::memory_limit(self.memory_limit);
         if let Some(file) = crate::large::oversized(&scene, limit)? {
-            if self.save_scene.is_some() {
-                anyhow::bail!(
-                    "--save-scene needs the volume in memory; it is above the memory limit"
-                );
-            }
-            let (image, _stats) =
+            let (image, _stats, explicit) =
                 with_threads(self.threads, || crate::large::render(&scene, &file, limit))??;
-            let depth = if self.depth == 16 { BitDepth::Sixteen } else { BitDepth::Eight };
             let alpha = scene.background == Some(Background::Transparent);
-            write_png(&image, &self.output, depth, alpha)?;
-            return Ok(());
+            return self.write(&image, alpha, &explicit);
         }
-        let volume = open_volume(&scene)?;
+        let volume = crate::large::open_in_memory(&scene, limit)?.volume;
         let frame = scene.resolve(&volume, None).map_err(cli)?;
         let (settings, camera, tf) = (&frame.settings, &frame.camera, &frame.transfer);
         let (image, _stats) =
             with_threads(self.threads, || voxcast::render(&volume, camera, tf, settings))??;
-        let depth = if self.depth == 16 { BitDepth::Sixteen } else { BitDepth::Eight };
         let alpha = settings.background == Background::Transparent;
-        write_png(&image, &self.output, depth, alpha)?;
+        let explicit = match &self.save_scene {
+            Some(_) => scene.explicit(&volume, camera).map_err(cli)?,
+            None => scene,
+        };
+        self.write(&image, alpha, &explicit)
+    }
+
+    /// Writes the PNG, and the explicit scene where `--save-scene` asks for it.
+    fn write(&self, image: &voxcast::Image, alpha: bool, explicit: &Scene) -> Result<()> {
+        let depth = if self.depth == 16 { BitDepth::Sixteen } else { BitDepth::Eight };
+        write_png(image, &self.output, depth, alpha)?;
         if let Some(path) = &self.save_scene {
-            let text = scene.explicit(&volume, camera).map_err(cli)?.to_json_string();
+            let text = explicit.to_json_string();
             write_bytes_atomically(path, text.as_bytes())
                 .with_context(|| format!("cannot write scene file {}", path.display()))?;
         }

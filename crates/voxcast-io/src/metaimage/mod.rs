@@ -79,18 +79,77 @@ pub struct Header {
     pub local_offset: Option<u64>,
 }
 
-/// Reads a MetaImage file.
-pub fn read_metaimage(path: &Path, limits: &Limits) -> Result<Opened, IoError> {
+/// Reads and parses the header of a MetaImage file.
+fn read_header(path: &Path) -> Result<Header, IoError> {
     let (lines, offset) = read_header_lines(path, |_, line| {
         !key_of(line).is_some_and(|k| k.eq_ignore_ascii_case("ElementDataFile"))
     })?;
-    let header = parse_header(path, &lines, offset)?;
-    let mut warnings = Vec::new();
-    let n = header.dims.len();
+    parse_header(path, &lines, offset)
+}
+
+/// The first three dims (missing ones 1).
+fn spatial_dims(header: &Header) -> [usize; 3] {
     let mut dims = [1usize; 3];
     for (d, s) in dims.iter_mut().zip(&header.dims) {
         *d = *s;
     }
+    dims
+}
+
+/// Where the voxels of `path`'s (first) volume lie, when they can be read in place: binary,
+/// uncompressed, one data file (`LOCAL` or named), a type kept native (u8, u16, i16, f32).
+/// `None` for the rest (compressed, ASCII, lists and patterns of files, converted types),
+/// which only [`read_metaimage`] reads.
+pub fn placement(path: &Path) -> Result<Option<crate::bricks::Placement>, IoError> {
+    let header = read_header(path)?;
+    let voxel_type = match header.ty {
+        ScalarType::U8 => voxcast::VoxelType::U8,
+        ScalarType::U16 => voxcast::VoxelType::U16,
+        ScalarType::I16 => voxcast::VoxelType::I16,
+        ScalarType::F32 => voxcast::VoxelType::F32,
+        _ => return Ok(None),
+    };
+    if !header.binary || header.compressed || header.files.len() != 1 {
+        return Ok(None);
+    }
+    let file = header.files[0].clone();
+    let dims = spatial_dims(&header);
+    let geometry = geometry_of(path, &header, dims)?;
+    let base = header.local_offset.unwrap_or(0);
+    let offset = match header.header_size {
+        -1 => {
+            // The data ends at the end of the file: all of it, every volume after the first.
+            let total = header
+                .dims
+                .iter()
+                .try_fold(header.ty.size_bytes() as u64, |a, d| a.checked_mul(*d as u64))
+                .ok_or_else(|| IoError::header(path, "DimSize", "the voxel count overflows"))?;
+            let len = file_len(&file)?;
+            len.checked_sub(total).ok_or_else(|| IoError::SizeMismatch {
+                path: file.clone(),
+                expected: total,
+                found: len,
+                what: "the voxels the header names".into(),
+            })?
+        }
+        h => base + h as u64,
+    };
+    Ok(Some(crate::bricks::Placement {
+        file,
+        offset,
+        geometry,
+        voxel_type,
+        endian: header.endian,
+        space: Some(AnatomicalSpace::Lps),
+    }))
+}
+
+/// Reads a MetaImage file.
+pub fn read_metaimage(path: &Path, limits: &Limits) -> Result<Opened, IoError> {
+    let header = read_header(path)?;
+    let mut warnings = Vec::new();
+    let n = header.dims.len();
+    let dims = spatial_dims(&header);
     if n > 3 {
         let frames: u64 = header.dims[3..].iter().map(|d| *d as u64).product();
         if frames > 1 {
@@ -184,6 +243,18 @@ fn finish(
     endian: Endian,
     warnings: Vec<String>,
 ) -> Result<Opened, IoError> {
+    let geometry = geometry_of(path, header, dims)?;
+    let data = decode_scalars(bytes, header.ty, endian);
+    let volume = Volume::new(geometry, data)?;
+    Ok(Opened { volume, format: FORMAT, space: Some(AnatomicalSpace::Lps), warnings })
+}
+
+/// The grid the header describes (LPS world).
+fn geometry_of(
+    path: &Path,
+    header: &Header,
+    dims: [usize; 3],
+) -> Result<voxcast::volume::Geometry, IoError> {
     let n = header.dims.len();
     let mut axes = [[0.0f64; 3]; 3];
     let mut origin = [0.0f64; 3];
@@ -205,10 +276,7 @@ fn finish(
     for (o, h) in origin.iter_mut().zip(&header.origin) {
         *o = *h;
     }
-    let geometry = geometry_from_axes(path, "TransformMatrix", dims, axes, origin)?;
-    let data = decode_scalars(bytes, header.ty, endian);
-    let volume = Volume::new(geometry, data)?;
-    Ok(Opened { volume, format: FORMAT, space: Some(AnatomicalSpace::Lps), warnings })
+    geometry_from_axes(path, "TransformMatrix", dims, axes, origin)
 }
 
 /// The key of a `Key = Value` line.

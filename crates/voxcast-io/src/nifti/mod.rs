@@ -48,7 +48,7 @@ use voxcast::Volume;
 use crate::limits::{check_file_holds, Limits};
 use crate::opened::{geometry_from_axes, Opened};
 use crate::orientation::AnatomicalSpace;
-use crate::scalar::decode_scalars;
+use crate::scalar::{decode_scalars, ScalarType};
 use crate::IoError;
 
 /// The format's name in messages.
@@ -200,18 +200,54 @@ fn pair_paths(path: &Path) -> (PathBuf, PathBuf) {
     }
 }
 
-/// Reads a NIfTI-1 or NIfTI-2 volume (one frame of it).
-pub fn read_nifti(path: &Path, options: &NiftiOptions, limits: &Limits) -> Result<Opened, IoError> {
+/// Where the voxels of the frame `options` chooses lie, when they can be read in place:
+/// uncompressed (`.nii`, or a pair's `.img`), a type kept native (u8, u16, i16, f32) and no
+/// rescaling. `None` for the rest (gzip, converted types, `scl_slope`), which only
+/// [`read_nifti`] reads. The frame and the file's size are checked as [`read_nifti`] checks
+/// them.
+pub fn placement(
+    path: &Path,
+    options: &NiftiOptions,
+) -> Result<Option<crate::bricks::Placement>, IoError> {
     let (header_path, data_path) = pair_paths(path);
     let mut source = Source::open(&header_path)?;
     let h = read_header_from(&header_path, &mut source)?;
-    let ty = h.scalar_type(&header_path)?;
+    let voxel_type = match h.scalar_type(&header_path)? {
+        ScalarType::U8 => voxcast::VoxelType::U8,
+        ScalarType::U16 => voxcast::VoxelType::U16,
+        ScalarType::I16 => voxcast::VoxelType::I16,
+        ScalarType::F32 => voxcast::VoxelType::F32,
+        _ => return Ok(None),
+    };
+    if h.rescale().is_some() {
+        return Ok(None);
+    }
     let (dims, frames) = h.dims_and_frames(&header_path)?;
-    let offset = h.data_offset(&header_path)?;
-    let mut warnings = Vec::new();
+    check_frame(&header_path, options, frames)?;
+    let data_file = data_file(&h, &header_path, &data_path)?.to_path_buf();
+    let data = if data_file == header_path { source } else { Source::open(&data_file)? };
+    if data.plain_len.is_none() {
+        return Ok(None);
+    }
+    let frame_bytes =
+        Limits::unlimited().check_volume(&header_path, dims, voxel_type.size_bytes())?;
+    let offset = frame_start(&header_path, &h, options, frame_bytes)?;
+    let (geometry, space) = geometry(&header_path, &h, dims)?;
+    Ok(Some(crate::bricks::Placement {
+        file: data_file,
+        offset,
+        geometry,
+        voxel_type,
+        endian: h.endian,
+        space,
+    }))
+}
+
+/// Refuses a frame past the last.
+fn check_frame(path: &Path, options: &NiftiOptions, frames: u64) -> Result<(), IoError> {
     if options.frame as u64 >= frames {
         return Err(IoError::InvalidRequest {
-            path: header_path,
+            path: path.into(),
             option: "--frame",
             message: format!(
                 "frame {} asked, but the file holds {frames} (0 to {})",
@@ -220,6 +256,60 @@ pub fn read_nifti(path: &Path, options: &NiftiOptions, limits: &Limits) -> Resul
             ),
         });
     }
+    Ok(())
+}
+
+/// Where the chosen frame starts in the data file.
+fn frame_start(
+    path: &Path,
+    h: &Header,
+    options: &NiftiOptions,
+    frame_bytes: u64,
+) -> Result<u64, IoError> {
+    let offset = h.data_offset(path)?;
+    (options.frame as u64)
+        .checked_mul(frame_bytes)
+        .and_then(|b| b.checked_add(offset))
+        .ok_or_else(|| IoError::header(path, "dim", "the frame's offset overflows"))
+}
+
+/// The file that holds the voxels: the header's own for `n+1`/`n+2`, the `.img` for a pair
+/// (the magic and the name must agree).
+fn data_file<'a>(
+    h: &Header,
+    header_path: &'a Path,
+    data_path: &'a Path,
+) -> Result<&'a Path, IoError> {
+    if h.single_file {
+        if data_path != header_path {
+            return Err(IoError::header(
+                header_path,
+                "magic",
+                "a .hdr/.img pair must have the magic ni1/ni2, not n+1/n+2",
+            ));
+        }
+        Ok(header_path)
+    } else {
+        if data_path == header_path {
+            return Err(IoError::header(
+                header_path,
+                "magic",
+                "ni1/ni2 says the data is in a separate .img file; name the .hdr",
+            ));
+        }
+        Ok(data_path)
+    }
+}
+
+/// Reads a NIfTI-1 or NIfTI-2 volume (one frame of it).
+pub fn read_nifti(path: &Path, options: &NiftiOptions, limits: &Limits) -> Result<Opened, IoError> {
+    let (header_path, data_path) = pair_paths(path);
+    let mut source = Source::open(&header_path)?;
+    let h = read_header_from(&header_path, &mut source)?;
+    let ty = h.scalar_type(&header_path)?;
+    let (dims, frames) = h.dims_and_frames(&header_path)?;
+    let mut warnings = Vec::new();
+    check_frame(&header_path, options, frames)?;
     if frames > 1 {
         warnings.push(format!(
             "the file holds {frames} volumes; volume {} is read (choose with --frame)",
@@ -227,31 +317,11 @@ pub fn read_nifti(path: &Path, options: &NiftiOptions, limits: &Limits) -> Resul
         ));
     }
     let frame_bytes = limits.check_volume(&header_path, dims, ty.size_bytes())?;
-    let start = (options.frame as u64)
-        .checked_mul(frame_bytes)
-        .and_then(|b| b.checked_add(offset))
-        .ok_or_else(|| IoError::header(&header_path, "dim", "the frame's offset overflows"))?;
-
-    let data_file = if h.single_file {
-        if data_path != header_path {
-            return Err(IoError::header(
-                &header_path,
-                "magic",
-                "a .hdr/.img pair must have the magic ni1/ni2, not n+1/n+2",
-            ));
-        }
-        &header_path
-    } else {
-        if data_path == header_path {
-            return Err(IoError::header(
-                &header_path,
-                "magic",
-                "ni1/ni2 says the data is in a separate .img file; name the .hdr",
-            ));
-        }
-        source = Source::open(&data_path)?;
-        &data_path
-    };
+    let start = frame_start(&header_path, &h, options, frame_bytes)?;
+    let data_file = data_file(&h, &header_path, &data_path)?;
+    if data_file != header_path {
+        source = Source::open(data_file)?;
+    }
     let what = "the voxel data";
     let bytes = match source.plain_len {
         Some(len) => {

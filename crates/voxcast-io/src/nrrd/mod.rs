@@ -169,6 +169,7 @@ pub fn placement(path: &Path) -> Result<Option<crate::bricks::Placement>, IoErro
         geometry: layout.geometry,
         voxel_type,
         endian: header.endian.unwrap_or(Endian::Little),
+        space: header.anatomical,
     }))
 }
 

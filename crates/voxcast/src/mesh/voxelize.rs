@@ -24,6 +24,9 @@ use super::{MeshError, TriangleMesh};
 use crate::volume::{Geometry, VoxelData};
 use crate::Volume;
 
+/// The most voxels along the longest axis (1024³ f32 voxels take 4 GiB), as for phantoms.
+pub const MAX_SIDE: usize = 1024;
+
 /// What each voxel holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum VoxelizeMode {
@@ -80,6 +83,12 @@ pub fn grid_for(mesh: &TriangleMesh, o: &VoxelizeOptions) -> Result<Geometry, Me
     let longest = extent.max_element();
     if longest <= 0.0 {
         return Err(MeshError::Empty);
+    }
+    if o.dims > MAX_SIDE {
+        return Err(MeshError::BadRequest(format!(
+            "{} voxels per axis asked: at most {MAX_SIDE}",
+            o.dims
+        )));
     }
     let inner = o.dims as i64 - 1 - 2 * o.padding as i64;
     if inner < 1 {

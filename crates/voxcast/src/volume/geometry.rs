@@ -5,8 +5,9 @@ use serde::{Deserialize, Serialize};
 
 use super::VolumeError;
 
-/// The largest number of voxels a volume may have (2³⁴, 16 GiB of u8).
-pub const MAX_VOXELS: u64 = 1 << 34;
+/// The largest grid (2⁴⁰ voxels: 8192³ and more). A grid that large is rendered out of core,
+/// brick by brick; what fits in memory is bounded by the readers' limits.
+pub const MAX_VOXELS: u64 = 1 << 40;
 
 /// Where the voxels of a volume sit in the world.
 ///
