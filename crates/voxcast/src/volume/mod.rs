@@ -244,6 +244,20 @@ mod tests {
         ));
     }
 
+    /// The grids of the largest data (8192³, out of core) are grids; one past 2⁴⁰ is not.
+    #[test]
+    fn grids_up_to_2_40_voxels() {
+        let g = Geometry::new([8192, 8192, 8192]).unwrap();
+        assert_eq!(g.voxel_count() as u64, 1 << 39);
+        let bricks = BrickGrid::new(g.dims(), DEFAULT_BRICK).unwrap();
+        assert_eq!(bricks.len(), 32 * 32 * 32);
+        assert!(Geometry::new([1 << 14, 1 << 14, 1 << 12]).is_ok());
+        assert!(matches!(
+            Geometry::new([1 << 14, 1 << 14, (1 << 12) + 1]),
+            Err(VolumeError::TooLarge { .. })
+        ));
+    }
+
     #[test]
     fn length_must_match_dims() {
         let g = Geometry::new([2, 2, 2]).unwrap();
