@@ -25,6 +25,7 @@
 
 pub mod atomic;
 pub mod bricks;
+pub mod contain;
 #[cfg(feature = "dicom")]
 pub mod dicom;
 mod error;

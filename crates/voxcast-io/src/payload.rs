@@ -137,10 +137,19 @@ pub fn read_values(
 
 /// Up to 40 characters of `s`, for messages.
 pub(crate) fn clip(s: &str) -> String {
+    // Control characters (a newline in a damaged header) escaped: a message stays one line.
+    let shown = |c: char| -> String {
+        if c.is_control() {
+            c.escape_default().collect()
+        } else {
+            c.to_string()
+        }
+    };
+    let text: String = s.chars().take(40).map(shown).collect();
     if s.chars().count() > 40 {
-        format!("{}…", s.chars().take(40).collect::<String>())
+        format!("{text}…")
     } else {
-        s.to_string()
+        text
     }
 }
 

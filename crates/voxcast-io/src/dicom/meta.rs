@@ -146,10 +146,13 @@ pub fn is_dicom_file(path: &Path) -> bool {
 
 /// Reads the attributes of `path` (everything before the pixel data) and its slices.
 pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<SliceMeta>), IoError> {
-    let obj = OpenFileOptions::new()
-        .read_until(tags::PIXEL_DATA)
-        .open_file(path)
-        .map_err(|e| IoError::data(path, "DICOM", e.to_string()))?;
+    super::structure::check_structure(path)?;
+    let obj = crate::contain::contained(path, "DICOM", || {
+        OpenFileOptions::new()
+            .read_until(tags::PIXEL_DATA)
+            .open_file(path)
+            .map_err(|e| IoError::data(path, "DICOM", e.to_string()))
+    })?;
     let transfer_syntax = obj.meta().transfer_syntax().trim_matches(['\0', ' ']).to_string();
     let rows = required(path, &obj, tags::ROWS, "Rows")?;
     let columns = required(path, &obj, tags::COLUMNS, "Columns")?;

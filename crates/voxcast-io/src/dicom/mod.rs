@@ -35,12 +35,18 @@
 //! **Rejected:** a series whose slices differ in rows, columns, bits, orientation or pixel
 //! spacing ("mixed sizes"), two slices at the same position (a 4D or multi-echo series),
 //! colour (Samples per Pixel > 1), float pixel data, JPEG-LS, JPEG XL and HTJ2K, and
-//! anything over the [`crate::Limits`] (checked before pixel data is decoded). dicom-rs
-//! reads each element whole, so one crafted element length can make it reserve up to 4 GiB
-//! while reading a single file.
+//! anything over the [`crate::Limits`] (checked before pixel data is decoded).
+//!
+//! **Damaged files** are refused with one line, never a panic or a runaway allocation: each
+//! file's element structure is walked before dicom-rs reads it (`structure.rs`: every length
+//! within what holds it, so no value is larger than the file), RLE fragments are checked
+//! against their frame before decoding (`rle.rs`), and a panic inside dicom-rs' decoders is
+//! contained at the call ([`crate::contain`]) and reported as the file's error.
 
 mod meta;
+mod rle;
 mod series;
+mod structure;
 
 pub use meta::is_dicom_file;
 pub use series::{list_series, read_dicom_series, DicomOptions, SeriesInfo};

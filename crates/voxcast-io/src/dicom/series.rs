@@ -4,12 +4,15 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use dicom_dictionary_std::tags;
 use dicom_pixeldata::PixelDecoder;
 use voxcast::volume::{Geometry, VoxelData};
 use voxcast::Volume;
 
 use super::meta::{cross, is_dicom_file, read_meta, FileMeta, SliceMeta};
+use super::rle::{check_rle, FrameShape, RLE_LOSSLESS};
 use super::{FORMAT, SPACE};
+use crate::contain::contained;
 use crate::limits::Limits;
 use crate::nifti::rescale::{from_real, rescale_scalars};
 use crate::opened::Opened;
@@ -420,13 +423,29 @@ fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<V
     for s in slices {
         let m = &metas[s.file];
         if cached.as_ref().map(|c| c.0) != Some(s.file) {
-            let obj = dicom_object::open_file(&m.path)
-                .map_err(|e| IoError::data(&m.path, "DICOM", e.to_string()))?;
+            let obj = contained(&m.path, "DICOM", || {
+                dicom_object::open_file(&m.path)
+                    .map_err(|e| IoError::data(&m.path, "DICOM", e.to_string()))
+            })?;
             limits.check_bytes(&m.path, "the pixel data", frame_len as u64 * m.frames as u64)?;
-            let decoded = obj
-                .decode_pixel_data()
-                .map_err(|e| IoError::data(&m.path, "PixelData", e.to_string()))?
-                .to_owned();
+            if m.transfer_syntax == RLE_LOSSLESS {
+                let pixel_data = obj.element(tags::PIXEL_DATA).ok();
+                if let Some(fragments) = pixel_data.and_then(|e| e.value().fragments()) {
+                    let shape = FrameShape {
+                        rows: m.rows,
+                        columns: m.columns,
+                        samples: m.samples,
+                        bits_allocated: m.bits_allocated,
+                        frames: m.frames,
+                    };
+                    check_rle(&m.path, fragments, &shape)?;
+                }
+            }
+            let decoded = contained(&m.path, "PixelData", || {
+                obj.decode_pixel_data()
+                    .map(|d| d.to_owned())
+                    .map_err(|e| IoError::data(&m.path, "PixelData", e.to_string()))
+            })?;
             cached = Some((s.file, decoded));
         }
         let decoded = &cached.as_ref().expect("just filled").1;

@@ -1,0 +1,144 @@
+//! RLE Lossless pixel data (PS3.5 Annex G) checked before dicom-rs decodes it.
+//!
+//! dicom-rs 0.10's RLE decoder (`dicom-transfer-syntax-registry`, `adapters/rle_lossless.rs`)
+//! trusts the fragment: `read_rle_header` reserves the segment count as given (a damaged
+//! count of 4·10⁹ asks for 16 GiB and aborts the process) and slices the offset table
+//! without a bounds check, and the decoded segment is indexed up to rows × columns whatever
+//! its length (index out of bounds on a short segment). [`check_rle`] refuses, with the
+//! cause, what would reach those: each frame's fragment must hold the 64-byte header, name
+//! exactly Samples per Pixel × Bits Allocated / 8 segments (at most 15), their offsets
+//! ascending from 64 inside the fragment, and each segment must unpack (PackBits) to at
+//! least rows × columns bytes.
+
+use std::path::Path;
+
+use crate::IoError;
+
+/// The RLE Lossless transfer syntax.
+pub const RLE_LOSSLESS: &str = "1.2.840.10008.1.2.5";
+
+/// The pixel data layout a fragment must decode to.
+pub(crate) struct FrameShape {
+    pub rows: u32,
+    pub columns: u32,
+    pub samples: u16,
+    pub bits_allocated: u16,
+    pub frames: u32,
+}
+
+/// Checks the RLE fragments `fragments` (one per frame) against `shape`.
+pub(crate) fn check_rle(
+    path: &Path,
+    fragments: &[Vec<u8>],
+    shape: &FrameShape,
+) -> Result<(), IoError> {
+    let bad = |frame: usize, why: String| {
+        IoError::data(path, "PixelData", format!("RLE frame {frame}: {why}"))
+    };
+    if fragments.len() < shape.frames as usize {
+        return Err(IoError::data(
+            path,
+            "PixelData",
+            format!("RLE data has {} fragments for {} frames", fragments.len(), shape.frames),
+        ));
+    }
+    let want = shape.samples as u64 * (shape.bits_allocated as u64 / 8);
+    let pixels = shape.rows as u64 * shape.columns as u64;
+    for (f, fragment) in fragments.iter().take(shape.frames as usize).enumerate() {
+        if fragment.len() < 64 {
+            return Err(bad(
+                f,
+                format!("{} bytes cannot hold the 64-byte RLE header", fragment.len()),
+            ));
+        }
+        let word =
+            |i: usize| u32::from_le_bytes(fragment[4 * i..4 * i + 4].try_into().expect("4 bytes"));
+        let count = word(0) as u64;
+        if count != want || count > 15 {
+            return Err(bad(
+                f,
+                format!("the header names {count} segments; {want} expected (samples × bytes per sample, at most 15)"),
+            ));
+        }
+        let mut offsets: Vec<u64> = (1..=count as usize).map(|i| word(i) as u64).collect();
+        offsets.push(fragment.len() as u64);
+        if offsets[0] != 64 || offsets.windows(2).any(|w| w[0] > w[1]) {
+            return Err(bad(
+                f,
+                format!(
+                    "segment offsets {:?} do not ascend from 64 inside the {}-byte fragment",
+                    &offsets[..count as usize],
+                    fragment.len()
+                ),
+            ));
+        }
+        for (s, w) in offsets.windows(2).enumerate() {
+            let unpacked = unpacked_len(&fragment[w[0] as usize..w[1] as usize], pixels);
+            if unpacked < pixels {
+                return Err(bad(
+                    f,
+                    format!("segment {s} unpacks to {unpacked} bytes, {pixels} (rows × columns) expected"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// How many bytes PackBits `segment` unpacks to (counted up to `enough`).
+fn unpacked_len(segment: &[u8], enough: u64) -> u64 {
+    let (mut at, mut out) = (0usize, 0u64);
+    while at < segment.len() && out < enough {
+        let n = segment[at] as i8;
+        if n >= 0 {
+            let literal = (n as usize + 1).min(segment.len() - at - 1);
+            out += literal as u64;
+            at += 1 + n as usize + 1;
+        } else if n != -128 {
+            if at + 1 < segment.len() {
+                out += (1 - n as i64) as u64;
+            }
+            at += 2;
+        } else {
+            at += 1;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fragment(count: u32, offsets: &[u32], body: &[u8]) -> Vec<u8> {
+        let mut f = count.to_le_bytes().to_vec();
+        for i in 0..15 {
+            f.extend_from_slice(&offsets.get(i).copied().unwrap_or(0).to_le_bytes());
+        }
+        f.extend_from_slice(body);
+        f
+    }
+
+    #[test]
+    fn headers_and_segments_are_checked() {
+        let shape = FrameShape { rows: 2, columns: 3, samples: 1, bits_allocated: 8, frames: 1 };
+        let p = Path::new("r.dcm");
+        // One segment: a run of 6 (−5 → 6 copies).
+        let good = fragment(1, &[64], &[0xFB, 7]);
+        check_rle(p, &[good], &shape).unwrap();
+        // Literal of 6 bytes.
+        check_rle(p, &[fragment(1, &[64], &[5, 1, 2, 3, 4, 5, 6])], &shape).unwrap();
+        for (f, why) in [
+            (fragment(0xF000_0000, &[64], &[0xFB, 7]), "segments"),
+            (fragment(1, &[80], &[0xFB, 7]), "ascend"),
+            (fragment(1, &[64], &[0xFC, 7]), "unpacks to 5 bytes"),
+            (fragment(1, &[64], &[5, 1, 2]), "unpacks to 2 bytes"),
+            (vec![1, 0, 0, 0], "64-byte"),
+        ] {
+            let err = check_rle(p, &[f], &shape).unwrap_err().to_string();
+            assert!(err.contains(why), "{why}: {err}");
+        }
+        let err = check_rle(p, &[], &shape).unwrap_err().to_string();
+        assert!(err.contains("0 fragments for 1 frames"), "{err}");
+    }
+}
