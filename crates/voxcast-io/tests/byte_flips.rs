@@ -17,6 +17,9 @@ use voxcast_io::nrrd::{write_nrrd, NrrdEncoding, NrrdWriteOptions};
 use voxcast_io::{open, write_nifti, Limits, RawOptions};
 use voxcast_testkit::{data_dir, scratch};
 
+#[cfg(feature = "dicom")]
+mod dicom_files;
+
 const CHILD: &str = "VOXCAST_BYTE_FLIP_CHILD";
 
 /// The files to damage: (name, bytes, how many leading bytes are header).
@@ -53,98 +56,12 @@ fn samples(dir: &Path) -> Vec<(String, Vec<u8>, usize)> {
     let header = vti.len();
     add("s.vti", vti.into_bytes(), header);
     #[cfg(feature = "dicom")]
-    for (name, bytes) in dicom::files(dir) {
+    for (name, bytes) in dicom_files::small_slices(dir) {
         let header =
             bytes.windows(4).rposition(|w| w == [0xE0, 0x7F, 0x10, 0x00]).unwrap_or(bytes.len());
         add(&name, bytes, header);
     }
     out
-}
-
-#[cfg(feature = "dicom")]
-mod dicom {
-    use std::path::Path;
-
-    use dicom_core::value::PixelFragmentSequence;
-    use dicom_core::{DataElement, PrimitiveValue, VR};
-    use dicom_dictionary_std::tags;
-    use dicom_object::{FileMetaTableBuilder, InMemDicomObject};
-
-    /// A 4×4 MR slice in `syntax`, with a referenced-image sequence; `rle` encodes its
-    /// 8-bit pixels as RLE Lossless.
-    fn slice(dir: &Path, name: &str, syntax: &str, rle: bool) -> (String, Vec<u8>) {
-        let mut obj = InMemDicomObject::new_empty();
-        let put = |o: &mut InMemDicomObject, tag, vr, v: PrimitiveValue| {
-            o.put(DataElement::new(tag, vr, v));
-        };
-        put(&mut obj, tags::SOP_CLASS_UID, VR::UI, "1.2.840.10008.5.1.4.1.1.4".into());
-        put(&mut obj, tags::SOP_INSTANCE_UID, VR::UI, "1.2.3.4".into());
-        put(&mut obj, tags::MODALITY, VR::CS, "MR".into());
-        put(&mut obj, tags::SERIES_INSTANCE_UID, VR::UI, "1.2.3".into());
-        let mut item = InMemDicomObject::new_empty();
-        put(&mut item, tags::REFERENCED_SOP_CLASS_UID, VR::UI, "1.2.840.10008.5.1.4.1.1.4".into());
-        put(&mut item, tags::REFERENCED_SOP_INSTANCE_UID, VR::UI, "1.2.3.5".into());
-        obj.put(DataElement::new(
-            tags::REFERENCED_IMAGE_SEQUENCE,
-            VR::SQ,
-            dicom_core::value::DataSetSequence::from(vec![item]),
-        ));
-        put(
-            &mut obj,
-            tags::IMAGE_POSITION_PATIENT,
-            VR::DS,
-            PrimitiveValue::Strs(vec!["0".to_string(); 3].into()),
-        );
-        put(
-            &mut obj,
-            tags::IMAGE_ORIENTATION_PATIENT,
-            VR::DS,
-            PrimitiveValue::Strs(["1", "0", "0", "0", "1", "0"].map(String::from).to_vec().into()),
-        );
-        put(
-            &mut obj,
-            tags::PIXEL_SPACING,
-            VR::DS,
-            PrimitiveValue::Strs(vec!["0.5".to_string(); 2].into()),
-        );
-        put(&mut obj, tags::SAMPLES_PER_PIXEL, VR::US, PrimitiveValue::from(1u16));
-        put(&mut obj, tags::PHOTOMETRIC_INTERPRETATION, VR::CS, "MONOCHROME2".into());
-        put(&mut obj, tags::ROWS, VR::US, PrimitiveValue::from(4u16));
-        put(&mut obj, tags::COLUMNS, VR::US, PrimitiveValue::from(4u16));
-        let bits: u16 = if rle { 8 } else { 16 };
-        put(&mut obj, tags::BITS_ALLOCATED, VR::US, PrimitiveValue::from(bits));
-        put(&mut obj, tags::BITS_STORED, VR::US, PrimitiveValue::from(bits));
-        put(&mut obj, tags::HIGH_BIT, VR::US, PrimitiveValue::from(bits - 1));
-        put(&mut obj, tags::PIXEL_REPRESENTATION, VR::US, PrimitiveValue::from(0u16));
-        if rle {
-            // One segment: a literal run of the 16 bytes.
-            let mut fragment = 1u32.to_le_bytes().to_vec();
-            fragment.extend_from_slice(&64u32.to_le_bytes());
-            fragment.resize(64, 0);
-            fragment.push(15);
-            fragment.extend((0..16u8).map(|i| i * 9));
-            let seq = PixelFragmentSequence::new(vec![], vec![fragment]);
-            obj.put(DataElement::new(tags::PIXEL_DATA, VR::OB, seq));
-        } else {
-            let pixels: Vec<u16> = (0..16u16).map(|i| i * 100).collect();
-            put(&mut obj, tags::PIXEL_DATA, VR::OW, PrimitiveValue::U16(pixels.into()));
-        }
-        let meta = FileMetaTableBuilder::new()
-            .transfer_syntax(syntax)
-            .media_storage_sop_class_uid("1.2.840.10008.5.1.4.1.1.4")
-            .media_storage_sop_instance_uid("1.2.3.4");
-        let path = dir.join(name);
-        obj.with_meta(meta).unwrap().write_to_file(&path).unwrap();
-        (name.to_string(), std::fs::read(&path).unwrap())
-    }
-
-    pub fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-        vec![
-            slice(dir, "explicit.dcm", "1.2.840.10008.1.2.1", false),
-            slice(dir, "implicit.dcm", "1.2.840.10008.1.2", false),
-            slice(dir, "rle.dcm", "1.2.840.10008.1.2.5", true),
-        ]
-    }
 }
 
 /// What one damaged file did.

@@ -154,8 +154,29 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
             .map_err(|e| IoError::data(path, "DICOM", e.to_string()))
     })?;
     let transfer_syntax = obj.meta().transfer_syntax().trim_matches(['\0', ' ']).to_string();
+    if obj.element_opt(tags::ROWS).ok().flatten().is_none()
+        && obj.element_opt(tags::COLUMNS).ok().flatten().is_none()
+    {
+        use dicom_core::dictionary::UidDictionary;
+        let class = text(&obj, tags::SOP_CLASS_UID);
+        let class = class.trim_end_matches('\0');
+        let name = dicom_dictionary_std::StandardSopClassDictionary
+            .by_uid(class)
+            .map(|e| format!(" ({})", e.name))
+            .unwrap_or_default();
+        return Err(IoError::data(
+            path,
+            "DICOM",
+            format!("not an image: this {class}{name} object has no Rows or Columns"),
+        ));
+    }
     let rows = required(path, &obj, tags::ROWS, "Rows")?;
     let columns = required(path, &obj, tags::COLUMNS, "Columns")?;
+    for (n, field) in [(rows, "Rows"), (columns, "Columns")] {
+        if n == 0 {
+            return Err(IoError::header(path, field, "is 0: an image has at least one"));
+        }
+    }
     let bits_allocated = required(path, &obj, tags::BITS_ALLOCATED, "BitsAllocated")? as u16;
     let bits_stored = uint(path, &obj, tags::BITS_STORED, "BitsStored")?
         .map(|b| b as u16)
@@ -307,7 +328,20 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
                 });
             }
             let mut meta = meta;
-            if frames > 1 {
+            let offsets = floats(&obj, tags::GRID_FRAME_OFFSET_VECTOR).filter(|o| {
+                frames > 1 && o.len() == frames as usize && o.iter().all(|v| v.is_finite())
+            });
+            if let (Some(p), Some(offsets)) = (position, offsets) {
+                // RT Dose (PS3.3 C.8.8.3.2): each frame's offset along the normal, relative
+                // to the position when the first is 0, else the coordinate along the normal.
+                let normal = orientation.map(|o| cross(&o)).unwrap_or([0.0, 0.0, 1.0]);
+                let along: f64 = (0..3).map(|i| p[i] * normal[i]).sum();
+                let base = if offsets[0] == 0.0 { 0.0 } else { along };
+                for sl in &mut slices {
+                    let t = offsets[sl.frame as usize] - base;
+                    sl.position = Some(std::array::from_fn(|i| p[i] + t * normal[i]));
+                }
+            } else if frames > 1 {
                 if let (Some(p), Some(s)) = (position, meta.slice_step) {
                     // Stack the frames from the file's position along the normal.
                     let normal = orientation.map(|o| cross(&o)).unwrap_or([0.0, 0.0, 1.0]);

@@ -285,13 +285,11 @@ fn order_and_geometry(
         }
     };
     let pixel_spacing = match slices[0].pixel_spacing {
-        Some(s) if s.iter().all(|v| *v > 0.0) => s,
+        Some(s) if s.iter().all(|v| v.is_finite() && *v > 0.0) => s,
         Some(s) => {
-            return Err(IoError::header(
-                &first.path,
-                "PixelSpacing",
-                format!("{s:?} must be positive"),
-            ))
+            // As other viewers do (a missing one is treated alike).
+            warnings.push(format!("PixelSpacing {s:?} is not positive: 1 mm assumed"));
+            [1.0, 1.0]
         }
         None => {
             warnings.push("no PixelSpacing: 1 mm assumed".into());
@@ -311,7 +309,7 @@ fn order_and_geometry(
             }
         }
         if let Some(p) = s.pixel_spacing {
-            if !close(&p, &pixel_spacing, 1e-4) {
+            if p != slices[0].pixel_spacing.unwrap_or(p) && !close(&p, &pixel_spacing, 1e-4) {
                 return Err(IoError::header(
                     at,
                     "PixelSpacing",

@@ -1,0 +1,77 @@
+//! DICOM objects as other projects' test data has them (pydicom's `rtdose.dcm`,
+//! `rtplan.dcm`, …), made small here: each read as the reference readers read it, or refused
+//! with its real cause.
+
+#![cfg(feature = "dicom")]
+
+mod dicom_files;
+
+use dicom_core::{DataElement, PrimitiveValue, VR};
+use dicom_dictionary_std::tags;
+use dicom_files::{mr_slice, put_u16_pixels, strings, write, EXPLICIT};
+use voxcast::volume::VoxelData;
+use voxcast_io::{open, Limits, RawOptions};
+use voxcast_testkit::scratch;
+
+fn read(path: &std::path::Path) -> Result<voxcast_io::Opened, voxcast_io::IoError> {
+    open(path.to_str().unwrap(), &RawOptions::default(), &Limits::default())
+}
+
+/// An RT Dose grid: one multi-frame object whose frames lie where its Grid Frame Offset
+/// Vector says, relative to the position (first offset 0) or as coordinates along the normal.
+#[test]
+fn rt_dose_frames_lie_at_their_grid_frame_offsets() {
+    let dir = scratch("dicom-rtdose");
+    for (offsets, z0) in [(["0", "5", "10"], -761.87), (["-761.87", "-756.87", "-751.87"], -761.87)]
+    {
+        let mut obj = mr_slice(16);
+        strings(&mut obj, tags::IMAGE_POSITION_PATIENT, VR::DS, &["189.4", "199.4", "-761.87"]);
+        strings(&mut obj, tags::NUMBER_OF_FRAMES, VR::IS, &["3"]);
+        strings(&mut obj, tags::GRID_FRAME_OFFSET_VECTOR, VR::DS, &offsets);
+        put_u16_pixels(&mut obj, 3);
+        let path = write(obj, &dir.join("dose.dcm"), EXPLICIT);
+        let opened = read(&path).unwrap();
+        let g = opened.volume.geometry();
+        assert_eq!(g.dims(), [4, 4, 3]);
+        assert_eq!(g.spacing(), [0.5, 0.5, 5.0], "{offsets:?}");
+        let o = g.origin();
+        assert!((o[0] - 189.4).abs() < 1e-9 && (o[2] - z0).abs() < 1e-9, "{o:?}");
+        assert!(opened.warnings.is_empty(), "{:?}", opened.warnings);
+        // Frame 2's first pixel is 0·100 + 2.
+        assert_eq!(opened.volume.data().value_f32(32), 2.0);
+    }
+}
+
+/// Pixel Spacing 0\0 is treated as a missing one: 1 mm, with a warning.
+#[test]
+fn zero_pixel_spacing_warns_and_reads() {
+    let dir = scratch("dicom-spacing");
+    let mut obj = mr_slice(16);
+    strings(&mut obj, tags::PIXEL_SPACING, VR::DS, &["0", "0"]);
+    put_u16_pixels(&mut obj, 1);
+    let opened = read(&write(obj, &dir.join("s.dcm"), EXPLICIT)).unwrap();
+    assert_eq!(opened.volume.geometry().spacing()[..2], [1.0, 1.0]);
+    assert!(opened.warnings.iter().any(|w| w.contains("PixelSpacing")), "{:?}", opened.warnings);
+    assert!(matches!(opened.volume.data(), VoxelData::U16(_)));
+}
+
+/// Objects that are not images, and an image of 0 rows, are refused with that cause.
+#[test]
+fn non_images_and_empty_images_name_the_cause() {
+    let dir = scratch("dicom-not-images");
+    let mut plan = dicom_object::InMemDicomObject::new_empty();
+    plan.put(DataElement::new(
+        tags::SOP_CLASS_UID,
+        VR::UI,
+        PrimitiveValue::from("1.2.840.10008.5.1.4.1.1.481.5"),
+    ));
+    plan.put(DataElement::new(tags::MODALITY, VR::CS, PrimitiveValue::from("RTPLAN")));
+    let err = read(&write(plan, &dir.join("plan.dcm"), EXPLICIT)).unwrap_err().to_string();
+    assert!(err.contains("not an image") && err.contains("RT Plan Storage"), "{err}");
+
+    let mut empty = mr_slice(16);
+    empty.put(DataElement::new(tags::ROWS, VR::US, PrimitiveValue::from(0u16)));
+    put_u16_pixels(&mut empty, 0);
+    let err = read(&write(empty, &dir.join("empty.dcm"), EXPLICIT)).unwrap_err().to_string();
+    assert!(err.contains("Rows") && err.contains("is 0"), "{err}");
+}
