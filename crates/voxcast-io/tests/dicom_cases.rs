@@ -75,3 +75,21 @@ fn non_images_and_empty_images_name_the_cause() {
     let err = read(&write(empty, &dir.join("empty.dcm"), EXPLICIT)).unwrap_err().to_string();
     assert!(err.contains("Rows") && err.contains("is 0"), "{err}");
 }
+
+/// Values stored with VR UN are read by the VR the dictionary gives (pydicom does the same):
+/// a Pixel Spacing of "0.7\0.7", a Rescale Slope of "2" and an intercept of "-5".
+#[test]
+fn values_stored_as_un_are_read_by_their_dictionary_vr() {
+    let dir = scratch("dicom-un");
+    let mut obj = mr_slice(16);
+    let un = |text: &[u8]| PrimitiveValue::U8(text.to_vec().into());
+    obj.put(DataElement::new(tags::PIXEL_SPACING, VR::UN, un(b"0.7\\0.7 ")));
+    obj.put(DataElement::new(tags::RESCALE_SLOPE, VR::UN, un(b"2 ")));
+    obj.put(DataElement::new(tags::RESCALE_INTERCEPT, VR::UN, un(b"-5")));
+    put_u16_pixels(&mut obj, 1);
+    let opened = read(&write(obj, &dir.join("un.dcm"), EXPLICIT)).unwrap();
+    assert_eq!(opened.volume.geometry().spacing()[..2], [0.7, 0.7]);
+    assert_eq!(opened.volume.dims(), [4, 4, 1]);
+    // Pixel 3 is 300: 2·300 − 5.
+    assert_eq!(opened.volume.data().value_f32(3), 595.0);
+}

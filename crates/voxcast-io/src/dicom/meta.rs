@@ -3,7 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
-use dicom_dictionary_std::tags;
+use std::borrow::Cow;
+
+use dicom_core::dictionary::{DataDictionary, DataDictionaryEntry, VirtualVr};
+use dicom_core::{DataElement, PrimitiveValue, VR};
+use dicom_dictionary_std::{tags, StandardDataDictionary};
+use dicom_object::mem::InMemElement;
 use dicom_object::{InMemDicomObject, OpenFileOptions};
 
 use crate::IoError;
@@ -64,20 +69,74 @@ pub(crate) struct FileMeta {
     pub per_frame_positions: bool,
 }
 
+/// `tag` of `obj`, its value re-read by the VR the standard dictionary gives where the file
+/// stores it as UN (PS3.5 §6.2.2: a UN value is the bytes of the element's real VR; dicom-rs
+/// keeps them as bytes, so a DS of "10\\10" would read as the numbers 49, 48, …).
+fn element(obj: &InMemDicomObject, tag: dicom_object::Tag) -> Option<Cow<'_, InMemElement>> {
+    let e = obj.element_opt(tag).ok().flatten()?;
+    if e.vr() != VR::UN {
+        return Some(Cow::Borrowed(e));
+    }
+    let vr = match StandardDataDictionary.by_tag(tag).map(|d| d.vr()) {
+        Some(VirtualVr::Exact(vr)) => vr,
+        Some(VirtualVr::Xs) => VR::US,
+        _ => return Some(Cow::Borrowed(e)),
+    };
+    let bytes = e.value().to_bytes().ok()?;
+    let words = |n: usize| bytes.chunks_exact(n).map(|c| c.to_vec()).collect::<Vec<_>>();
+    let value = match vr {
+        VR::DS
+        | VR::IS
+        | VR::CS
+        | VR::UI
+        | VR::LO
+        | VR::SH
+        | VR::ST
+        | VR::LT
+        | VR::UT
+        | VR::UC
+        | VR::PN
+        | VR::DA
+        | VR::TM
+        | VR::DT
+        | VR::AS
+        | VR::AE => {
+            let text = String::from_utf8_lossy(&bytes);
+            let parts: Vec<String> = text
+                .trim_end_matches(['\0', ' '])
+                .split('\\')
+                .map(|p| p.trim().to_string())
+                .collect();
+            PrimitiveValue::Strs(parts.into())
+        }
+        VR::US => {
+            PrimitiveValue::U16(words(2).iter().map(|c| u16::from_le_bytes([c[0], c[1]])).collect())
+        }
+        VR::UL => PrimitiveValue::U32(
+            words(4).iter().map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect(),
+        ),
+        VR::SS => {
+            PrimitiveValue::I16(words(2).iter().map(|c| i16::from_le_bytes([c[0], c[1]])).collect())
+        }
+        VR::FL => PrimitiveValue::F32(
+            words(4).iter().map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect(),
+        ),
+        VR::FD => PrimitiveValue::F64(
+            words(8).iter().map(|c| f64::from_le_bytes(c[..8].try_into().expect("8"))).collect(),
+        ),
+        _ => return Some(Cow::Borrowed(e)),
+    };
+    Some(Cow::Owned(DataElement::new(tag, vr, value)))
+}
+
 fn text(obj: &InMemDicomObject, tag: dicom_object::Tag) -> String {
-    obj.element_opt(tag)
-        .ok()
-        .flatten()
+    element(obj, tag)
         .and_then(|e| e.to_str().ok().map(|s| s.trim_matches(['\0', ' ']).to_string()))
         .unwrap_or_default()
 }
 
 fn floats(obj: &InMemDicomObject, tag: dicom_object::Tag) -> Option<Vec<f64>> {
-    obj.element_opt(tag)
-        .ok()
-        .flatten()
-        .and_then(|e| e.to_multi_float64().ok())
-        .filter(|v| !v.is_empty())
+    element(obj, tag).and_then(|e| e.to_multi_float64().ok()).filter(|v| !v.is_empty())
 }
 
 fn float(obj: &InMemDicomObject, tag: dicom_object::Tag) -> Option<f64> {
@@ -90,7 +149,7 @@ fn uint(
     tag: dicom_object::Tag,
     name: &str,
 ) -> Result<Option<u32>, IoError> {
-    match obj.element_opt(tag).ok().flatten() {
+    match element(obj, tag) {
         None => Ok(None),
         Some(e) => e
             .to_int::<u32>()
@@ -218,12 +277,8 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
             .filter(|s| s.is_finite() && *s > 0.0),
         per_frame_positions: false,
     };
-    let instance = obj
-        .element_opt(tags::INSTANCE_NUMBER)
-        .ok()
-        .flatten()
-        .and_then(|e| e.to_int::<i64>().ok())
-        .unwrap_or(0);
+    let instance =
+        element(&obj, tags::INSTANCE_NUMBER).and_then(|e| e.to_int::<i64>().ok()).unwrap_or(0);
     let rescale = |o: &InMemDicomObject| -> (f64, f64) {
         (
             float(o, tags::RESCALE_SLOPE).unwrap_or(1.0),

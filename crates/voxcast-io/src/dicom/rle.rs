@@ -1,4 +1,5 @@
-//! RLE Lossless pixel data (PS3.5 Annex G) checked before dicom-rs decodes it.
+//! RLE Lossless pixel data (PS3.5 Annex G), checked and decoded here rather than by
+//! dicom-rs.
 //!
 //! dicom-rs 0.10's RLE decoder (`dicom-transfer-syntax-registry`, `adapters/rle_lossless.rs`)
 //! trusts the fragment: `read_rle_header` reserves the segment count as given (a damaged
@@ -8,7 +9,9 @@
 //! cause, what would reach those: each frame's fragment must hold the 64-byte header, name
 //! exactly Samples per Pixel × Bits Allocated / 8 segments (at most 15), their offsets
 //! ascending from 64 inside the fragment, and each segment must unpack (PackBits) to at
-//! least rows × columns bytes.
+//! least rows × columns bytes. [`decode_rle`] then decodes it for any Bits Allocated of 8,
+//! 16 or 32 (dicom-rs refuses 32, as in pydicom's `rtdose_rle.dcm`): segment 2·s + k holds
+//! byte k (most significant first) of sample s.
 
 use std::path::Path;
 
@@ -85,6 +88,61 @@ pub(crate) fn check_rle(
     Ok(())
 }
 
+/// The frames of `fragments` (checked by [`check_rle`]), one after another, each sample
+/// little-endian and the samples of a pixel together.
+pub(crate) fn decode_rle(
+    path: &Path,
+    fragments: &[Vec<u8>],
+    shape: &FrameShape,
+) -> Result<Vec<u8>, IoError> {
+    check_rle(path, fragments, shape)?;
+    let bytes = shape.bits_allocated as usize / 8;
+    let samples = shape.samples as usize;
+    let pixels = shape.rows as usize * shape.columns as usize;
+    let frame_len = pixels * bytes * samples;
+    let mut out = vec![0u8; frame_len * shape.frames as usize];
+    let mut segment = Vec::with_capacity(pixels);
+    for (f, fragment) in fragments.iter().take(shape.frames as usize).enumerate() {
+        let word = |i: usize| {
+            u32::from_le_bytes(fragment[4 * i..4 * i + 4].try_into().expect("4 bytes")) as usize
+        };
+        let count = word(0);
+        let frame = &mut out[f * frame_len..(f + 1) * frame_len];
+        for s in 0..count {
+            let end = if s + 1 < count { word(s + 2) } else { fragment.len() };
+            unpack(&fragment[word(s + 1)..end], pixels, &mut segment);
+            let (sample, significance) = (s / bytes, s % bytes);
+            let at = sample * bytes + (bytes - 1 - significance);
+            for (p, v) in segment.iter().enumerate() {
+                frame[p * samples * bytes + at] = *v;
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Unpacks PackBits `segment` into `out`, `n` bytes at most.
+fn unpack(segment: &[u8], n: usize, out: &mut Vec<u8>) {
+    out.clear();
+    let mut at = 0usize;
+    while at < segment.len() && out.len() < n {
+        let c = segment[at] as i8;
+        if c >= 0 {
+            let end = (at + 2 + c as usize).min(segment.len());
+            out.extend_from_slice(&segment[at + 1..end]);
+            at = end;
+        } else if c != -128 {
+            if let Some(v) = segment.get(at + 1) {
+                out.extend(std::iter::repeat_n(*v, (1 - c as i32) as usize));
+            }
+            at += 2;
+        } else {
+            at += 1;
+        }
+    }
+    out.truncate(n);
+}
+
 /// How many bytes PackBits `segment` unpacks to (counted up to `enough`).
 fn unpacked_len(segment: &[u8], enough: u64) -> u64 {
     let (mut at, mut out) = (0usize, 0u64);
@@ -140,5 +198,30 @@ mod tests {
         }
         let err = check_rle(p, &[], &shape).unwrap_err().to_string();
         assert!(err.contains("0 fragments for 1 frames"), "{err}");
+    }
+
+    /// 32-bit samples: four segments, most significant byte first, decoded little-endian.
+    #[test]
+    fn thirty_two_bit_frames_decode() {
+        let shape = FrameShape { rows: 1, columns: 2, samples: 1, bits_allocated: 32, frames: 1 };
+        let values = [0x0102_0304u32, 0xA0B0_C0D0];
+        let mut body = Vec::new();
+        let mut offsets = Vec::new();
+        for k in 0..4 {
+            offsets.push(64 + body.len() as u32);
+            // A literal run of the two pixels' byte k (most significant first).
+            body.push(1);
+            body.extend(values.iter().map(|v| v.to_be_bytes()[k]));
+        }
+        let frame =
+            decode_rle(Path::new("r.dcm"), &[fragment(4, &offsets, &body)], &shape).unwrap();
+        let got: Vec<u32> =
+            frame.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect();
+        assert_eq!(got, values);
+        // A replicate run: −1 repeats the next byte twice.
+        let shape8 = FrameShape { bits_allocated: 8, ..shape };
+        let frame =
+            decode_rle(Path::new("r.dcm"), &[fragment(1, &[64], &[0xFF, 7])], &shape8).unwrap();
+        assert_eq!(frame, [7, 7]);
     }
 }

@@ -10,7 +10,7 @@ use voxcast::volume::{Geometry, VoxelData};
 use voxcast::Volume;
 
 use super::meta::{cross, is_dicom_file, read_meta, FileMeta, SliceMeta};
-use super::rle::{check_rle, FrameShape, RLE_LOSSLESS};
+use super::rle::{decode_rle, FrameShape, RLE_LOSSLESS};
 use super::{FORMAT, SPACE};
 use crate::contain::contained;
 use crate::limits::Limits;
@@ -408,6 +408,28 @@ fn stored_type(m: &FileMeta) -> ScalarType {
     }
 }
 
+/// A file's decoded frames: by dicom-rs, or RLE by [`decode_rle`] (frames of `.1` bytes).
+enum Frames {
+    Decoded(dicom_pixeldata::DecodedPixelData<'static>),
+    Rle(Vec<u8>, usize),
+}
+
+impl Frames {
+    fn frame(&self, path: &Path, frame: u32) -> Result<&[u8], IoError> {
+        match self {
+            Frames::Decoded(d) => d
+                .frame_data(frame)
+                .map_err(|e| IoError::data(path, "PixelData", format!("frame {frame}: {e}"))),
+            Frames::Rle(bytes, len) => {
+                let at = frame as usize * len;
+                bytes.get(at..at + len).ok_or_else(|| {
+                    IoError::data(path, "PixelData", format!("frame {frame} is missing"))
+                })
+            }
+        }
+    }
+}
+
 /// Decodes the slices in order: each file once for its consecutive slices.
 fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<VoxelData, IoError> {
     let first = &metas[slices[0].file];
@@ -417,7 +439,7 @@ fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<V
     let shift = (first.high_bit + 1 - first.bits_stored) as u32;
     let bits = first.bits_stored as u32;
     let mut bytes: Vec<u8> = Vec::new();
-    let mut cached: Option<(usize, dicom_pixeldata::DecodedPixelData<'static>)> = None;
+    let mut cached: Option<(usize, Frames)> = None;
     for s in slices {
         let m = &metas[s.file];
         if cached.as_ref().map(|c| c.0) != Some(s.file) {
@@ -426,9 +448,11 @@ fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<V
                     .map_err(|e| IoError::data(&m.path, "DICOM", e.to_string()))
             })?;
             limits.check_bytes(&m.path, "the pixel data", frame_len as u64 * m.frames as u64)?;
-            if m.transfer_syntax == RLE_LOSSLESS {
-                let pixel_data = obj.element(tags::PIXEL_DATA).ok();
-                if let Some(fragments) = pixel_data.and_then(|e| e.value().fragments()) {
+            let rle = (m.transfer_syntax == RLE_LOSSLESS)
+                .then(|| obj.element(tags::PIXEL_DATA).ok().and_then(|e| e.value().fragments()))
+                .flatten();
+            let frames = match rle {
+                Some(fragments) => {
                     let shape = FrameShape {
                         rows: m.rows,
                         columns: m.columns,
@@ -436,20 +460,17 @@ fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<V
                         bits_allocated: m.bits_allocated,
                         frames: m.frames,
                     };
-                    check_rle(&m.path, fragments, &shape)?;
+                    Frames::Rle(decode_rle(&m.path, fragments, &shape)?, frame_len)
                 }
-            }
-            let decoded = contained(&m.path, "PixelData", || {
-                obj.decode_pixel_data()
-                    .map(|d| d.to_owned())
-                    .map_err(|e| IoError::data(&m.path, "PixelData", e.to_string()))
-            })?;
-            cached = Some((s.file, decoded));
+                None => Frames::Decoded(contained(&m.path, "PixelData", || {
+                    obj.decode_pixel_data()
+                        .map(|d| d.to_owned())
+                        .map_err(|e| IoError::data(&m.path, "PixelData", e.to_string()))
+                })?),
+            };
+            cached = Some((s.file, frames));
         }
-        let decoded = &cached.as_ref().expect("just filled").1;
-        let frame = decoded
-            .frame_data(s.frame)
-            .map_err(|e| IoError::data(&m.path, "PixelData", format!("frame {}: {e}", s.frame)))?;
+        let frame = cached.as_ref().expect("just filled").1.frame(&m.path, s.frame)?;
         if frame.len() != frame_len {
             return Err(IoError::data(
                 &m.path,
