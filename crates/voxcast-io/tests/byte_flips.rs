@@ -6,7 +6,8 @@
 //!
 //! The files: NRRD (raw and gzip), MetaImage, NIfTI, VTK legacy and XML, and DICOM
 //! (explicit and implicit VR with a sequence, RLE Lossless) made here; with the shared data,
-//! a JPEG 2000 CT slice (its header every fourth byte, its code stream every 997th).
+//! a JPEG 2000 CT slice (its header every fourth byte, its code stream every 997th). The
+//! inputs fuzzing found (`fuzz/regressions/TARGET/`) are read too, each as it is.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -138,6 +139,20 @@ fn run_sweep() {
         let header = bytes.windows(4).rposition(|w| w == [0xE0, 0x7F, 0x10, 0x00]).unwrap();
         files.push(("ct-j2k.dcm".into(), bytes, header, (4, 997)));
     }
+    // The inputs fuzzing found (fuzz/regressions/TARGET/), each read once as it is.
+    let regressions =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/regressions");
+    let mut found = Tally::default();
+    for target in std::fs::read_dir(&regressions).unwrap() {
+        for file in std::fs::read_dir(target.unwrap().path()).unwrap() {
+            let path = file.unwrap().path();
+            let what = path.display().to_string();
+            read_damaged(&path, what, &mut found);
+        }
+    }
+    eprintln!("fuzz regressions: {} read, {} refused", found.read, found.refused);
+    total.panics.extend(found.panics);
+    total.slow.extend(found.slow);
     for (name, bytes, header, strides) in &files {
         let mut tally = Tally::default();
         sweep(&work, name, bytes, *header, *strides, &mut tally);

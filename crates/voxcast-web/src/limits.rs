@@ -27,6 +27,9 @@ pub struct Limits {
     pub max_phantom_side: usize,
     /// Volumes kept open at once (the server's own is always kept).
     pub max_cached_volumes: usize,
+    /// The most bytes of voxels a volume from the data dir may take (checked by the readers
+    /// before they allocate): a larger one answers 400.
+    pub max_volume_bytes: u64,
 }
 
 impl Default for Limits {
@@ -38,6 +41,7 @@ impl Default for Limits {
             max_queued_renders: 16,
             max_phantom_side: 256,
             max_cached_volumes: 3,
+            max_volume_bytes: 2 << 30,
         }
     }
 }

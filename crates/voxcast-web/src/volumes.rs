@@ -10,7 +10,7 @@ use voxcast::phantom::PhantomSpec;
 use voxcast::volume::Histogram;
 use voxcast::Volume;
 use voxcast_io::open::PHANTOM_PREFIX;
-use voxcast_io::{open_volume, Endian, RawOptions};
+use voxcast_io::{open_volume_with_limits, Endian, RawOptions};
 
 use crate::limits::{canonical_data_dir, resolve_in};
 use crate::{ApiError, Limits, WebError};
@@ -46,6 +46,7 @@ pub struct VolumeStore {
     cache: Mutex<Vec<Arc<VolumeEntry>>>,
     max_cached: usize,
     max_phantom_side: usize,
+    max_volume_bytes: u64,
 }
 
 impl VolumeStore {
@@ -64,16 +65,19 @@ impl VolumeStore {
                 })?),
                 None => None,
             };
-        let own = tokio::task::spawn_blocking(move || load(String::new(), &input, &raw))
-            .await
-            .map_err(|e| WebError::Volume(e.to_string()))?
-            .map_err(WebError::Volume)?;
+        let own = tokio::task::spawn_blocking(move || {
+            load(String::new(), &input, &raw, &voxcast_io::Limits::default())
+        })
+        .await
+        .map_err(|e| WebError::Volume(e.to_string()))?
+        .map_err(WebError::Volume)?;
         Ok(VolumeStore {
             own: Arc::new(own),
             data_dir,
             cache: Mutex::new(Vec::new()),
             max_cached: limits.max_cached_volumes,
             max_phantom_side: limits.max_phantom_side,
+            max_volume_bytes: limits.max_volume_bytes,
         })
     }
 
@@ -94,7 +98,10 @@ impl VolumeStore {
         }
         let (input, raw) = self.locate(name)?;
         let owned = name.to_string();
-        let entry = tokio::task::spawn_blocking(move || load(owned, &input, &raw))
+        let limits = voxcast_io::Limits::new(voxcast::volume::MAX_VOXELS, self.max_volume_bytes);
+        // A panic while loading (contained by the readers; a JoinError otherwise) answers
+        // this request only.
+        let entry = tokio::task::spawn_blocking(move || load(owned, &input, &raw, &limits))
             .await
             .map_err(|e| ApiError::internal(e.to_string()))?
             .map_err(ApiError::bad_request)?;
@@ -178,8 +185,13 @@ fn walk(root: &Path, dir: &Path, depth: usize, out: &mut Vec<String>) {
 }
 
 /// Opens a volume and computes what the page needs of it.
-fn load(name: String, input: &str, raw: &RawOptions) -> Result<VolumeEntry, String> {
-    let volume = open_volume(input, raw).map_err(|e| e.to_string())?;
+fn load(
+    name: String,
+    input: &str,
+    raw: &RawOptions,
+    limits: &voxcast_io::Limits,
+) -> Result<VolumeEntry, String> {
+    let volume = open_volume_with_limits(input, raw, limits).map_err(|e| e.to_string())?;
     let histogram = volume.histogram(HISTOGRAM_BINS);
     let title = if name.is_empty() { input.to_string() } else { name.clone() };
     let scene_input = scene_input(input, raw);

@@ -261,3 +261,38 @@ async fn a_stale_request_still_queued_is_dropped_before_it_starts() {
     assert_eq!(stats["requested"], json!(3));
     assert_eq!(stats["started"], json!(2), "the stale request never rendered");
 }
+
+/// A damaged DICOM (an RLE header naming 4·10⁹ segments, which dicom-rs would reserve as
+/// 16 GiB) and a NRRD that declares more voxels than the viewer's limit each answer their
+/// request with a 400 naming the cause; the server goes on serving everyone.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn damaged_and_oversized_volumes_answer_errors_and_the_server_goes_on() {
+    let (_root, inside) = data_dir();
+    let seed =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/seeds/dicom/rle.dcm");
+    let mut dicom = std::fs::read(seed).expect("seed");
+    let at = dicom.windows(8).position(|w| w == [1, 0, 0, 0, 64, 0, 0, 0]).expect("RLE header");
+    dicom[at..at + 4].copy_from_slice(&0xF000_0000u32.to_le_bytes());
+    std::fs::write(inside.join("damaged.dcm"), dicom).expect("write");
+    std::fs::write(
+        inside.join("huge.nrrd"),
+        b"NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4096 4096 4096\nencoding: gzip\n\nnot gzip",
+    )
+    .expect("write");
+    let limits = Limits { max_volume_bytes: 1 << 20, ..Limits::default() };
+    let s = start("phantom:sphere:16", Some(inside), limits).await;
+    for (name, cause) in [("damaged.dcm", "segments"), ("huge.nrrd", "over the limit")] {
+        for _ in 0..2 {
+            let a = get(s.addr, &format!("/api/info?volume={name}")).await;
+            assert_eq!(a.status, 400, "{name}: {}", a.text());
+            assert!(a.text().contains(cause), "{name}: {}", a.text());
+            let body = json!({"volume": name, "scene": {"size": "32x32"}});
+            let r = post(s.addr, "/api/render", &body).await;
+            assert_eq!(r.status, 400, "{name}: {}", r.text());
+        }
+    }
+    let ok = get(s.addr, "/api/info?volume=vol_8x8x8_uint8.raw").await;
+    assert_eq!(ok.status, 200, "{}", ok.text());
+    let frame = post(s.addr, "/api/render", &json!({"scene": {"size": "32x32"}})).await;
+    assert_eq!(frame.status, 200, "{}", frame.text());
+}

@@ -223,10 +223,15 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
             .by_uid(class)
             .map(|e| format!(" ({})", e.name))
             .unwrap_or_default();
+        let what = if class.is_empty() {
+            "an object without a SOP Class UID".to_string()
+        } else {
+            format!("a {class}{name} object")
+        };
         return Err(IoError::data(
             path,
             "DICOM",
-            format!("not an image: this {class}{name} object has no Rows or Columns"),
+            format!("not an image: {what}, without Rows or Columns"),
         ));
     }
     let rows = required(path, &obj, tags::ROWS, "Rows")?;

@@ -448,6 +448,24 @@ fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<V
                     .map_err(|e| IoError::data(&m.path, "DICOM", e.to_string()))
             })?;
             limits.check_bytes(&m.path, "the pixel data", frame_len as u64 * m.frames as u64)?;
+            let pixel_data = obj.element(tags::PIXEL_DATA).ok();
+            let native =
+                pixel_data.and_then(|e| e.value().primitive().map(|_| e.header().len.get()));
+            if let Some(stored) = native {
+                // Uncompressed: the file must hold every frame before any is decoded.
+                let need = frame_len as u64 * m.frames as u64;
+                let stored = stored.map_or(0, u64::from);
+                if stored < need {
+                    return Err(IoError::data(
+                        &m.path,
+                        "PixelData",
+                        format!(
+                            "holds {stored} bytes; {} frames of {}x{} at {} bits need {need}",
+                            m.frames, m.columns, m.rows, m.bits_allocated
+                        ),
+                    ));
+                }
+            }
             let rle = (m.transfer_syntax == RLE_LOSSLESS)
                 .then(|| obj.element(tags::PIXEL_DATA).ok().and_then(|e| e.value().fragments()))
                 .flatten();

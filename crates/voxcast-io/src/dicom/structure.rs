@@ -18,7 +18,9 @@
 //! one value of 4 GiB (pydicom's `UN_sequence.dcm`: 3.6 GB for 674 bytes). An unknown VR in explicit VR
 //! is refused too (a damaged file, or an implicit VR data set under an explicit transfer
 //! syntax, which dicom-rs misreads: `SC_rgb_jpeg.dcm`, 1.2 GB). A deflated data set is not
-//! walked (its lengths bound the inflated stream, not the file).
+//! walked (its lengths bound the inflated stream, not the file). A binary value whose length
+//! is not a whole number of its VR's values (a UL of 2 bytes) is refused: dicom-rs loses its
+//! place in the file after one (fuzzing found a 654-byte file that took 4 GB).
 
 use std::fs::File;
 use std::io::{BufReader, Read};
@@ -231,12 +233,33 @@ impl Walker<'_> {
             if tag.0 == 0xFFFE {
                 return Err(self.bad(tag, "(an item or delimiter) stands among the elements"));
             }
-            let sequence = if enc.explicit {
-                vr == VR::SQ
+            // The VR the value is read by: the header's, or in implicit VR the dictionary's.
+            let known = if enc.explicit {
+                Some(vr)
             } else {
-                StandardDataDictionary.by_tag(Tag(tag.0, tag.1)).map(|e| e.vr())
-                    == Some(VirtualVr::Exact(VR::SQ))
+                match StandardDataDictionary.by_tag(Tag(tag.0, tag.1)).map(|e| e.vr()) {
+                    Some(VirtualVr::Exact(vr)) => Some(vr),
+                    _ => None,
+                }
             };
+            let sequence = known == Some(VR::SQ);
+            let size = match known {
+                Some(VR::US | VR::SS) => 2,
+                Some(VR::UL | VR::SL | VR::FL | VR::AT) => 4,
+                Some(VR::FD | VR::SV | VR::UV) => 8,
+                _ => 1,
+            };
+            if length != UNDEFINED && length % size != 0 {
+                // dicom-rs misreads the rest of the file after such a value (pydicom refuses
+                // it too): found by fuzzing, a (0000,0000) UL of 2 bytes made it take 4 GB.
+                return Err(self.bad(
+                    tag,
+                    &format!(
+                        "of VR {:?} holds {length} bytes, not a whole number of {size}-byte values",
+                        known.unwrap_or(vr)
+                    ),
+                ));
+            }
             if length == UNDEFINED {
                 let inner = match vr {
                     // §6.2.2: an undefined-length UN holds implicit VR little endian items,
@@ -395,6 +418,16 @@ mod tests {
         body.extend_from_slice(&[0x28, 0x00, 0x10, 0x00, 2, 0, 0, 0, 4, 0]);
         let err = check("nested.dcm", &part10("1.2.840.10008.1.2", &body)).unwrap_err();
         assert!(err.to_string().contains("(0008,1150) declares 1000 bytes"), "{err}");
+    }
+
+    /// Found by fuzzing (fuzz/regressions/dicom/ul-of-2-bytes.dcm): a group length (UL) of
+    /// 2 bytes, after which dicom-rs lost its place and took 4 GB.
+    #[test]
+    fn binary_values_of_a_wrong_length_are_refused() {
+        let mut body = vec![0x00, 0x00, 0x00, 0x00, 2, 0, 0, 0, b'M', b'R'];
+        body.extend_from_slice(&[0x28, 0x00, 0x10, 0x00, 2, 0, 0, 0, 4, 0]);
+        let err = check("ul.dcm", &part10("1.2.840.10008.1.2", &body)).unwrap_err();
+        assert!(err.to_string().contains("(0000,0000) of VR UL holds 2 bytes"), "{err}");
     }
 
     #[test]
