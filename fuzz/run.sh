@@ -8,10 +8,11 @@
 # an input that takes 10 s counts as a finding.
 set -euo pipefail
 cd "$(dirname "$0")"
+self="$PWD/$(basename "$0")"
 target=${1:?target name}
 seconds=${2:-30}
 if [ "$target" = all ]; then
-  for t in nrrd metaimage vtk_legacy vti nifti tiff_stack dicom; do "$0" "$t" "$seconds"; done
+  for t in nrrd metaimage vtk_legacy vti nifti tiff_stack dicom; do "$self" "$t" "$seconds"; done
   exit 0
 fi
 export RUSTFLAGS="-Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4 \

@@ -175,35 +175,47 @@ impl Limits {
         compressed: impl Read,
         expected: u64,
     ) -> Result<Vec<u8>, IoError> {
-        let what = compression.name();
-        match compression {
-            Compression::Gzip => {
-                self.read_exact(path, what, flate2::read::MultiGzDecoder::new(compressed), expected)
-            }
-            Compression::Zlib => {
-                self.read_exact(path, what, flate2::read::ZlibDecoder::new(compressed), expected)
-            }
-            Compression::ZlibOrGzip => {
-                let mut compressed = std::io::BufReader::new(compressed);
-                let head = std::io::BufRead::fill_buf(&mut compressed)
-                    .map_err(|e| read_error(path, what, e))?;
-                if head.starts_with(&[0x1f, 0x8b]) {
-                    let gz = flate2::read::MultiGzDecoder::new(compressed);
-                    self.read_exact(path, Compression::Gzip.name(), gz, expected)
-                } else {
-                    self.read_exact(
-                        path,
-                        what,
-                        flate2::read::ZlibDecoder::new(compressed),
-                        expected,
-                    )
-                }
-            }
-            Compression::Bzip2 => {
-                self.read_exact(path, what, bzip2::read::MultiBzDecoder::new(compressed), expected)
+        let (decoder, what) = decoder(path, compression, compressed)?;
+        self.read_exact(path, what, decoder, expected)
+    }
+
+    /// Decompresses the whole stream, within [`Limits::max_bytes`] (what NRRD's `byte skip:
+    /// -1` with a compressed encoding needs: the data is the stream's last bytes).
+    pub fn decompress_all(
+        &self,
+        path: &Path,
+        compression: Compression,
+        compressed: impl Read,
+    ) -> Result<Vec<u8>, IoError> {
+        let (decoder, what) = decoder(path, compression, compressed)?;
+        self.read_to_end(path, what, decoder)
+    }
+}
+
+/// The decoder of `compression` over `compressed`, and the name of what it reads (zlib or
+/// gzip told apart by the first bytes where either may come).
+fn decoder<'a>(
+    path: &Path,
+    compression: Compression,
+    compressed: impl Read + 'a,
+) -> Result<(Box<dyn Read + 'a>, &'static str), IoError> {
+    let what = compression.name();
+    Ok(match compression {
+        Compression::Gzip => (Box::new(flate2::read::MultiGzDecoder::new(compressed)), what),
+        Compression::Zlib => (Box::new(flate2::read::ZlibDecoder::new(compressed)), what),
+        Compression::ZlibOrGzip => {
+            let mut compressed = std::io::BufReader::new(compressed);
+            let head = std::io::BufRead::fill_buf(&mut compressed)
+                .map_err(|e| read_error(path, what, e))?;
+            if head.starts_with(&[0x1f, 0x8b]) {
+                let gz = flate2::read::MultiGzDecoder::new(compressed);
+                (Box::new(gz), Compression::Gzip.name())
+            } else {
+                (Box::new(flate2::read::ZlibDecoder::new(compressed)), what)
             }
         }
-    }
+        Compression::Bzip2 => (Box::new(bzip2::read::MultiBzDecoder::new(compressed)), what),
+    })
 }
 
 /// Checks that a file of `file_len` bytes holds `needed` bytes of `what` after `offset`;

@@ -32,8 +32,8 @@ pub struct Skip {
     /// Lines to skip after `offset` (in the file, before any decompression).
     pub lines: u64,
     /// Bytes to skip after the lines: in the file for raw and text data, in the decompressed
-    /// stream for compressed data. `None` means "the data ends at the end of the file"
-    /// (raw only: NRRD's `byte skip: -1`, MetaImage's `HeaderSize = -1`).
+    /// stream for compressed data. `None` means "the data ends at the end of the file" (or of
+    /// the decompressed stream: NRRD's `byte skip: -1`; MetaImage's `HeaderSize = -1`).
     pub bytes: Option<u64>,
 }
 
@@ -103,13 +103,23 @@ pub fn read_values(
             Ok((bytes, endian))
         }
         Encoding::Compressed(c) => {
-            let skip_bytes = skip.bytes.ok_or_else(|| {
-                IoError::header(
-                    path,
-                    "byte skip",
-                    "-1 (data at the end) is only allowed for raw data",
-                )
-            })?;
+            let Some(skip_bytes) = skip.bytes else {
+                // The data ends at the end of the decompressed stream (NRRD's byte skip −1,
+                // as teem and pynrrd read it): the whole stream, within the limits.
+                let mut bytes = limits.decompress_all(path, c, reader)?;
+                if (bytes.len() as u64) < whole {
+                    return Err(IoError::Truncated {
+                        path: path.into(),
+                        what: format!("{} data", c.name()),
+                        expected: whole,
+                        found: bytes.len() as u64,
+                    });
+                }
+                let start = bytes.len() - whole as usize;
+                bytes.drain(..start);
+                bytes.truncate(needed as usize);
+                return Ok((bytes, endian));
+            };
             let total = needed.saturating_add(skip_bytes);
             limits.check_bytes(path, c.name(), total)?;
             let mut bytes = limits.decompress(path, c, reader, total)?;

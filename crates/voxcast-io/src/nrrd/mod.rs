@@ -14,7 +14,8 @@
 //!   bzip2). `endian` (little when missing, with a warning).
 //! - `line skip` (lines of the data file, before decompression) and `byte skip` (bytes of the
 //!   data file for raw and text data, of the decompressed stream for gzip and bzip2; `-1`:
-//!   the data ends at the end of the file, raw only).
+//!   the data ends at the end of the file, or of the decompressed stream, as teem and pynrrd
+//!   read it — a gzip data file that holds a NIfTI header before the voxels, say).
 //! - `data file`: one file, `LIST [subdim]` with the names on the lines after it, or a
 //!   pattern `fmt min max step [subdim]` with one `%d` conversion (`%03d` too; a negative step
 //!   counts down). Relative names are relative to the header's folder. Each file holds an
@@ -99,8 +100,8 @@ pub fn read_nrrd(path: &Path, limits: &Limits) -> Result<Opened, IoError> {
         lines: header.line_skip,
         bytes: if header.byte_skip == -1 { None } else { Some(header.byte_skip as u64) },
     };
-    if skip.bytes.is_none() && header.encoding != Encoding::Raw {
-        return Err(IoError::header(path, "byte skip", "-1 is only allowed with raw encoding"));
+    if skip.bytes.is_none() && matches!(header.encoding, Encoding::Ascii | Encoding::Hex) {
+        return Err(IoError::header(path, "byte skip", "-1 is not allowed with text encodings"));
     }
     let mut bytes = Vec::new();
     let mut read = 0u64;
@@ -422,6 +423,18 @@ mod tests {
         let o = read_nrrd(&dir.join("e.nhdr"), &Limits::default()).unwrap();
         assert_eq!(o.volume.data(), &VoxelData::U8(vec![1, 2, 3, 4].into()));
         assert_eq!(o.volume.dims(), [2, 2, 1]);
+        // Byte skip −1 with gzip: the voxels are the decompressed stream's last bytes (a
+        // data file with a header of its own before them, as pynrrd's test data has).
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+        std::io::Write::write_all(&mut gz, &[7u8, 7, 7, 7, 7, 5, 6, 7, 8]).unwrap();
+        std::fs::write(dir.join("g.raw.gz"), gz.finish().unwrap()).unwrap();
+        std::fs::write(
+            dir.join("g.nhdr"),
+            "NRRD0004\ntype: uchar\ndimension: 2\nsizes: 2 2\nencoding: gzip\nbyte skip: -1\ndata file: g.raw.gz\n",
+        )
+        .unwrap();
+        let o = read_nrrd(&dir.join("g.nhdr"), &Limits::default()).unwrap();
+        assert_eq!(o.volume.data(), &VoxelData::U8(vec![5, 6, 7, 8].into()));
         std::fs::remove_dir_all(dir).unwrap();
     }
 
