@@ -144,7 +144,11 @@ fn run_sweep() {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/regressions");
     let mut found = Tally::default();
     for target in std::fs::read_dir(&regressions).unwrap() {
-        for file in std::fs::read_dir(target.unwrap().path()).unwrap() {
+        let target = target.unwrap().path();
+        if !target.is_dir() {
+            continue; // the folder's README
+        }
+        for file in std::fs::read_dir(target).unwrap() {
             let path = file.unwrap().path();
             let what = path.display().to_string();
             read_damaged(&path, what, &mut found);
