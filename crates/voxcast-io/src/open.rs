@@ -135,10 +135,44 @@ fn open_folder(path: &Path, raw: &RawOptions, limits: &Limits) -> Result<Opened,
     let entries = std::fs::read_dir(path).map_err(|e| IoError::os(path, e))?;
     let dicom = entries.flatten().any(|e| e.path().is_file() && has_dicm_magic(&e.path()));
     if dicom {
-        open_dicom(path, raw, limits)
-    } else {
-        crate::tiff::read_slice_folder(path, raw.spacing, limits)
+        return open_dicom(path, raw, limits);
     }
+    crate::tiff::read_slice_folder(path, raw.spacing, limits).map_err(|e| {
+        // A folder of series folders (a study): say so rather than "no slices".
+        let series = dicom_subfolders(path);
+        if series.is_empty() {
+            return e;
+        }
+        let shown: Vec<&str> = series.iter().take(5).map(String::as_str).collect();
+        IoError::InvalidRequest {
+            path: path.into(),
+            option: "input",
+            message: format!(
+                "the folder holds no volume, but {} of its subfolders hold DICOM files ({}{}): name one of them",
+                series.len(),
+                shown.join(", "),
+                if series.len() > 5 { ", …" } else { "" }
+            ),
+        }
+    })
+}
+
+/// The subfolders of `path` that hold a DICOM file (the first 64 entries of each looked at).
+fn dicom_subfolders(path: &Path) -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir(path) else { return Vec::new() };
+    let mut found: Vec<String> = entries
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.is_dir())
+        .filter(|p| {
+            std::fs::read_dir(p).is_ok_and(|files| {
+                files.flatten().take(64).any(|f| f.path().is_file() && has_dicm_magic(&f.path()))
+            })
+        })
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    found.sort();
+    found
 }
 
 /// A DICOM series from a folder, or a single DICOM file (one slice or a multi-frame object).

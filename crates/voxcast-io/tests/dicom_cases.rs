@@ -93,3 +93,38 @@ fn values_stored_as_un_are_read_by_their_dictionary_vr() {
     // Pixel 3 is 300: 2·300 − 5.
     assert_eq!(opened.volume.data().value_f32(3), 595.0);
 }
+
+/// A Modality LUT Sequence is not applied, and a warning says so.
+#[test]
+fn a_modality_lut_sequence_is_named_in_a_warning() {
+    let dir = scratch("dicom-modality-lut");
+    let mut obj = mr_slice(16);
+    let mut lut = dicom_object::InMemDicomObject::new_empty();
+    lut.put(DataElement::new(
+        tags::LUT_DESCRIPTOR,
+        VR::US,
+        PrimitiveValue::U16(vec![2u16, 0, 16].into()),
+    ));
+    obj.put(DataElement::new(
+        tags::MODALITY_LUT_SEQUENCE,
+        VR::SQ,
+        dicom_core::value::DataSetSequence::from(vec![lut]),
+    ));
+    put_u16_pixels(&mut obj, 1);
+    let opened = read(&write(obj, &dir.join("lut.dcm"), EXPLICIT)).unwrap();
+    assert!(opened.warnings.iter().any(|w| w.contains("Modality LUT")), "{:?}", opened.warnings);
+}
+
+/// A study folder (series in subfolders) is not a volume: the error names the subfolders.
+#[test]
+fn a_folder_of_series_folders_names_them() {
+    let dir = scratch("dicom-study");
+    for series in ["series-a", "series-b"] {
+        std::fs::create_dir_all(dir.join(series)).unwrap();
+        let mut obj = mr_slice(16);
+        put_u16_pixels(&mut obj, 1);
+        write(obj, &dir.join(series).join("1.dcm"), EXPLICIT);
+    }
+    let err = read(&dir).unwrap_err().to_string();
+    assert!(err.contains("2 of its subfolders hold DICOM files (series-a, series-b)"), "{err}");
+}

@@ -67,6 +67,8 @@ pub(crate) struct FileMeta {
     pub slice_step: Option<f64>,
     /// True when the frames carry their own positions (enhanced multi-frame objects).
     pub per_frame_positions: bool,
+    /// True when a Modality LUT Sequence (0028,3000) is given (not applied).
+    pub modality_lut: bool,
 }
 
 /// `tag` of `obj`, its value re-read by the VR the standard dictionary gives where the file
@@ -281,6 +283,7 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
             .or(float(&obj, tags::SLICE_THICKNESS))
             .filter(|s| s.is_finite() && *s > 0.0),
         per_frame_positions: false,
+        modality_lut: obj.element_opt(tags::MODALITY_LUT_SEQUENCE).ok().flatten().is_some(),
     };
     let instance =
         element(&obj, tags::INSTANCE_NUMBER).and_then(|e| e.to_int::<i64>().ok()).unwrap_or(0);

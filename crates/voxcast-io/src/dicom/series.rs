@@ -169,6 +169,9 @@ pub fn read_dicom_series(
     let mut warnings = Vec::new();
     let (geometry, order_warnings) = order_and_geometry(&at, first, &mut slices)?;
     warnings.extend(order_warnings);
+    if first.modality_lut {
+        warnings.push("a Modality LUT Sequence is given but not applied: the stored values (with any Rescale Slope/Intercept) are read".into());
+    }
     if first.photometric == "MONOCHROME1" {
         warnings.push("MONOCHROME1: the values are kept as stored (higher values display darker in DICOM viewers)".into());
     }
