@@ -86,6 +86,18 @@ pub struct Placement {
     pub space: Option<crate::AnatomicalSpace>,
 }
 
+/// Where `bytes` of voxels start in `file` when they end at its end (NRRD's `byte skip: -1`,
+/// MetaImage's `HeaderSize = -1`); a file shorter than them is a size mismatch.
+pub(crate) fn end_aligned(file: &Path, bytes: u64) -> Result<u64, IoError> {
+    let len = std::fs::metadata(file).map_err(|e| IoError::os(file, e))?.len();
+    len.checked_sub(bytes).ok_or_else(|| IoError::SizeMismatch {
+        path: file.into(),
+        expected: bytes,
+        found: len,
+        what: "the voxels the header names".into(),
+    })
+}
+
 impl RawBricks {
     /// The voxels `placement` describes, the file's size checked against them.
     pub fn at(placement: Placement) -> Result<Self, IoError> {

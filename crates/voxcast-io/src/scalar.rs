@@ -42,6 +42,18 @@ pub enum ScalarType {
 }
 
 impl ScalarType {
+    /// The voxel type that keeps this type as stored (u8, u16, i16, f32); `None` for the
+    /// types [`decode_scalars`] converts.
+    pub fn native(self) -> Option<voxcast::VoxelType> {
+        match self {
+            ScalarType::U8 => Some(voxcast::VoxelType::U8),
+            ScalarType::U16 => Some(voxcast::VoxelType::U16),
+            ScalarType::I16 => Some(voxcast::VoxelType::I16),
+            ScalarType::F32 => Some(voxcast::VoxelType::F32),
+            _ => None,
+        }
+    }
+
     /// Bytes one value takes.
     pub fn size_bytes(self) -> usize {
         match self {

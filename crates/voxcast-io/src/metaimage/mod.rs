@@ -102,13 +102,7 @@ fn spatial_dims(header: &Header) -> [usize; 3] {
 /// which only [`read_metaimage`] reads.
 pub fn placement(path: &Path) -> Result<Option<crate::bricks::Placement>, IoError> {
     let header = read_header(path)?;
-    let voxel_type = match header.ty {
-        ScalarType::U8 => voxcast::VoxelType::U8,
-        ScalarType::U16 => voxcast::VoxelType::U16,
-        ScalarType::I16 => voxcast::VoxelType::I16,
-        ScalarType::F32 => voxcast::VoxelType::F32,
-        _ => return Ok(None),
-    };
+    let Some(voxel_type) = header.ty.native() else { return Ok(None) };
     if !header.binary || header.compressed || header.files.len() != 1 {
         return Ok(None);
     }
@@ -124,13 +118,7 @@ pub fn placement(path: &Path) -> Result<Option<crate::bricks::Placement>, IoErro
                 .iter()
                 .try_fold(header.ty.size_bytes() as u64, |a, d| a.checked_mul(*d as u64))
                 .ok_or_else(|| IoError::header(path, "DimSize", "the voxel count overflows"))?;
-            let len = file_len(&file)?;
-            len.checked_sub(total).ok_or_else(|| IoError::SizeMismatch {
-                path: file.clone(),
-                expected: total,
-                found: len,
-                what: "the voxels the header names".into(),
-            })?
+            crate::bricks::end_aligned(&file, total)?
         }
         h => base + h as u64,
     };

@@ -48,7 +48,7 @@ use voxcast::Volume;
 use crate::limits::{check_file_holds, Limits};
 use crate::opened::{geometry_from_axes, Opened};
 use crate::orientation::AnatomicalSpace;
-use crate::scalar::{decode_scalars, ScalarType};
+use crate::scalar::decode_scalars;
 use crate::IoError;
 
 /// The format's name in messages.
@@ -212,13 +212,7 @@ pub fn placement(
     let (header_path, data_path) = pair_paths(path);
     let mut source = Source::open(&header_path)?;
     let h = read_header_from(&header_path, &mut source)?;
-    let voxel_type = match h.scalar_type(&header_path)? {
-        ScalarType::U8 => voxcast::VoxelType::U8,
-        ScalarType::U16 => voxcast::VoxelType::U16,
-        ScalarType::I16 => voxcast::VoxelType::I16,
-        ScalarType::F32 => voxcast::VoxelType::F32,
-        _ => return Ok(None),
-    };
+    let Some(voxel_type) = h.scalar_type(&header_path)?.native() else { return Ok(None) };
     if h.rescale().is_some() {
         return Ok(None);
     }

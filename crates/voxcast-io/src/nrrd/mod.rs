@@ -56,7 +56,7 @@ use crate::limits::Limits;
 use crate::opened::{geometry_from_axes, Opened};
 use crate::payload::{read_values, Encoding, Skip, Values};
 use crate::raw::Endian;
-use crate::scalar::{decode_scalars, ScalarType};
+use crate::scalar::decode_scalars;
 use crate::IoError;
 
 /// The format's name in messages.
@@ -133,13 +133,7 @@ pub fn read_nrrd(path: &Path, limits: &Limits) -> Result<Opened, IoError> {
 /// then read whole).
 pub fn placement(path: &Path) -> Result<Option<crate::bricks::Placement>, IoError> {
     let header = read_header(path)?;
-    let voxel_type = match header.ty {
-        ScalarType::U8 => voxcast::VoxelType::U8,
-        ScalarType::U16 => voxcast::VoxelType::U16,
-        ScalarType::I16 => voxcast::VoxelType::I16,
-        ScalarType::F32 => voxcast::VoxelType::F32,
-        _ => return Ok(None),
-    };
+    let Some(voxel_type) = header.ty.native() else { return Ok(None) };
     if header.encoding != Encoding::Raw || header.line_skip != 0 {
         return Ok(None);
     }
@@ -153,15 +147,7 @@ pub fn placement(path: &Path) -> Result<Option<crate::bricks::Placement>, IoErro
     let layout = Layout::of(path, &header, &limits, &mut warnings)?;
     let bytes = layout.geometry.voxel_count() as u64 * voxel_type.size_bytes() as u64;
     let offset = match header.byte_skip {
-        -1 => {
-            let len = std::fs::metadata(&file).map_err(|e| IoError::os(&file, e))?.len();
-            len.checked_sub(bytes).ok_or_else(|| IoError::SizeMismatch {
-                path: file.clone(),
-                expected: bytes,
-                found: len,
-                what: "the voxels the header names".into(),
-            })?
-        }
+        -1 => crate::bricks::end_aligned(&file, bytes)?,
         skip => offset + skip as u64,
     };
     Ok(Some(crate::bricks::Placement {
