@@ -5,11 +5,11 @@
 //! trusts the fragment: `read_rle_header` reserves the segment count as given (a damaged
 //! count of 4·10⁹ asks for 16 GiB and aborts the process) and slices the offset table
 //! without a bounds check, and the decoded segment is indexed up to rows × columns whatever
-//! its length (index out of bounds on a short segment). [`check_rle`] refuses, with the
+//! its length (index out of bounds on a short segment). [`decode_rle`] refuses, with the
 //! cause, what would reach those: each frame's fragment must hold the 64-byte header, name
 //! exactly Samples per Pixel × Bits Allocated / 8 segments (at most 15), their offsets
 //! ascending from 64 inside the fragment, and each segment must unpack (PackBits) to at
-//! least rows × columns bytes. [`decode_rle`] then decodes it for any Bits Allocated of 8,
+//! least rows × columns bytes. It decodes the rest for any Bits Allocated of 8,
 //! 16 or 32 (dicom-rs refuses 32, as in pydicom's `rtdose_rle.dcm`): segment 2·s + k holds
 //! byte k (most significant first) of sample s.
 
@@ -29,12 +29,25 @@ pub(crate) struct FrameShape {
     pub frames: u32,
 }
 
-/// Checks the RLE fragments `fragments` (one per frame) against `shape`.
+/// Checks the RLE fragments `fragments` (one per frame) against `shape` (a decode whose
+/// frames are dropped).
+#[cfg(test)]
 pub(crate) fn check_rle(
     path: &Path,
     fragments: &[Vec<u8>],
     shape: &FrameShape,
 ) -> Result<(), IoError> {
+    decode_rle(path, fragments, shape).map(|_| ())
+}
+
+/// The frames of `fragments`, one after another, each sample little-endian and the samples
+/// of a pixel together. Every fragment's header is checked before the frames are allocated,
+/// and each segment's length as it is unpacked.
+pub(crate) fn decode_rle(
+    path: &Path,
+    fragments: &[Vec<u8>],
+    shape: &FrameShape,
+) -> Result<Vec<u8>, IoError> {
     let bad = |frame: usize, why: String| {
         IoError::data(path, "PixelData", format!("RLE frame {frame}: {why}"))
     };
@@ -45,80 +58,67 @@ pub(crate) fn check_rle(
             format!("RLE data has {} fragments for {} frames", fragments.len(), shape.frames),
         ));
     }
-    let want = shape.samples as u64 * (shape.bits_allocated as u64 / 8);
-    let pixels = shape.rows as u64 * shape.columns as u64;
-    for (f, fragment) in fragments.iter().take(shape.frames as usize).enumerate() {
-        if fragment.len() < 64 {
-            return Err(bad(
-                f,
-                format!("{} bytes cannot hold the 64-byte RLE header", fragment.len()),
-            ));
-        }
-        let word =
-            |i: usize| u32::from_le_bytes(fragment[4 * i..4 * i + 4].try_into().expect("4 bytes"));
-        let count = word(0) as u64;
-        if count != want || count > 15 {
-            return Err(bad(
-                f,
-                format!("the header names {count} segments; {want} expected (samples × bytes per sample, at most 15)"),
-            ));
-        }
-        let mut offsets: Vec<u64> = (1..=count as usize).map(|i| word(i) as u64).collect();
-        offsets.push(fragment.len() as u64);
-        if offsets[0] != 64 || offsets.windows(2).any(|w| w[0] > w[1]) {
-            return Err(bad(
-                f,
-                format!(
-                    "segment offsets {:?} do not ascend from 64 inside the {}-byte fragment",
-                    &offsets[..count as usize],
-                    fragment.len()
-                ),
-            ));
-        }
-        for (s, w) in offsets.windows(2).enumerate() {
-            let unpacked = unpacked_len(&fragment[w[0] as usize..w[1] as usize], pixels);
-            if unpacked < pixels {
-                return Err(bad(
-                    f,
-                    format!("segment {s} unpacks to {unpacked} bytes, {pixels} (rows × columns) expected"),
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
-/// The frames of `fragments` (checked by [`check_rle`]), one after another, each sample
-/// little-endian and the samples of a pixel together.
-pub(crate) fn decode_rle(
-    path: &Path,
-    fragments: &[Vec<u8>],
-    shape: &FrameShape,
-) -> Result<Vec<u8>, IoError> {
-    check_rle(path, fragments, shape)?;
+    let fragments = &fragments[..shape.frames as usize];
     let bytes = shape.bits_allocated as usize / 8;
     let samples = shape.samples as usize;
+    let want = samples * bytes;
+    let segments: Vec<Vec<usize>> = fragments
+        .iter()
+        .enumerate()
+        .map(|(f, fragment)| segment_bounds(fragment, want).map_err(|why| bad(f, why)))
+        .collect::<Result<_, _>>()?;
     let pixels = shape.rows as usize * shape.columns as usize;
-    let frame_len = pixels * bytes * samples;
-    let mut out = vec![0u8; frame_len * shape.frames as usize];
+    let frame_len = pixels * want;
+    let mut out = vec![0u8; frame_len * fragments.len()];
     let mut segment = Vec::with_capacity(pixels);
-    for (f, fragment) in fragments.iter().take(shape.frames as usize).enumerate() {
-        let word = |i: usize| {
-            u32::from_le_bytes(fragment[4 * i..4 * i + 4].try_into().expect("4 bytes")) as usize
-        };
-        let count = word(0);
+    for (f, (fragment, bounds)) in fragments.iter().zip(&segments).enumerate() {
         let frame = &mut out[f * frame_len..(f + 1) * frame_len];
-        for s in 0..count {
-            let end = if s + 1 < count { word(s + 2) } else { fragment.len() };
-            unpack(&fragment[word(s + 1)..end], pixels, &mut segment);
+        for (s, w) in bounds.windows(2).enumerate() {
+            unpack(&fragment[w[0]..w[1]], pixels, &mut segment);
+            if segment.len() < pixels {
+                return Err(bad(
+                    f,
+                    format!(
+                        "segment {s} unpacks to {} bytes, {pixels} (rows × columns) expected",
+                        segment.len()
+                    ),
+                ));
+            }
             let (sample, significance) = (s / bytes, s % bytes);
             let at = sample * bytes + (bytes - 1 - significance);
             for (p, v) in segment.iter().enumerate() {
-                frame[p * samples * bytes + at] = *v;
+                frame[p * want + at] = *v;
             }
         }
     }
     Ok(out)
+}
+
+/// The segments' bounds in `fragment` (their offsets, then its end), from its 64-byte
+/// header, which must name `want` segments (at most 15) ascending from 64 inside it.
+fn segment_bounds(fragment: &[u8], want: usize) -> Result<Vec<usize>, String> {
+    if fragment.len() < 64 {
+        return Err(format!("{} bytes cannot hold the 64-byte RLE header", fragment.len()));
+    }
+    let word = |i: usize| {
+        u32::from_le_bytes(fragment[4 * i..4 * i + 4].try_into().expect("4 bytes")) as usize
+    };
+    let count = word(0);
+    if count != want || count > 15 {
+        return Err(format!(
+            "the header names {count} segments; {want} expected (samples × bytes per sample, at most 15)"
+        ));
+    }
+    let mut bounds: Vec<usize> = (1..=count).map(word).collect();
+    bounds.push(fragment.len());
+    if bounds[0] != 64 || bounds.windows(2).any(|w| w[0] > w[1]) {
+        return Err(format!(
+            "segment offsets {:?} do not ascend from 64 inside the {}-byte fragment",
+            &bounds[..count],
+            fragment.len()
+        ));
+    }
+    Ok(bounds)
 }
 
 /// Unpacks PackBits `segment` into `out`, `n` bytes at most.
@@ -141,27 +141,6 @@ fn unpack(segment: &[u8], n: usize, out: &mut Vec<u8>) {
         }
     }
     out.truncate(n);
-}
-
-/// How many bytes PackBits `segment` unpacks to (counted up to `enough`).
-fn unpacked_len(segment: &[u8], enough: u64) -> u64 {
-    let (mut at, mut out) = (0usize, 0u64);
-    while at < segment.len() && out < enough {
-        let n = segment[at] as i8;
-        if n >= 0 {
-            let literal = (n as usize + 1).min(segment.len() - at - 1);
-            out += literal as u64;
-            at += 1 + n as usize + 1;
-        } else if n != -128 {
-            if at + 1 < segment.len() {
-                out += (1 - n as i64) as u64;
-            }
-            at += 2;
-        } else {
-            at += 1;
-        }
-    }
-    out
 }
 
 #[cfg(test)]

@@ -470,7 +470,7 @@ fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<V
                 }
             }
             let rle = (m.transfer_syntax == RLE_LOSSLESS)
-                .then(|| obj.element(tags::PIXEL_DATA).ok().and_then(|e| e.value().fragments()))
+                .then(|| pixel_data.and_then(|e| e.value().fragments()))
                 .flatten();
             let frames = match rle {
                 Some(fragments) => {
