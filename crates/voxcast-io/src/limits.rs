@@ -179,6 +179,29 @@ impl Limits {
         self.read_exact(path, what, decoder, expected)
     }
 
+    /// [`Limits::decompress`], and how many bytes the stream holds after the `expected`
+    /// ones: counted without keeping them, at most [`Limits::max_bytes`]; a stream that is
+    /// damaged after them ends the count there (the `expected` bytes are whole).
+    pub fn decompress_counting_rest(
+        &self,
+        path: &Path,
+        compression: Compression,
+        compressed: impl Read,
+        expected: u64,
+    ) -> Result<(Vec<u8>, u64), IoError> {
+        let (mut decoder, what) = decoder(path, compression, compressed)?;
+        let bytes = self.read_exact(path, what, &mut decoder, expected)?;
+        let mut rest = 0u64;
+        let mut buf = vec![0u8; 64 << 10];
+        while rest < self.max_bytes {
+            match decoder.read(&mut buf) {
+                Ok(0) | Err(_) => break,
+                Ok(n) => rest += n as u64,
+            }
+        }
+        Ok((bytes, rest))
+    }
+
     /// Decompresses the whole stream, within [`Limits::max_bytes`] (what NRRD's `byte skip:
     /// -1` with a compressed encoding needs: the data is the stream's last bytes).
     pub fn decompress_all(

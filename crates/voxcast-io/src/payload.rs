@@ -53,6 +53,19 @@ pub struct Values {
     pub count: u64,
     /// How many of them to read, from the first (at most `count`).
     pub take: u64,
+    /// What a compressed stream that holds more than `count` values after the skip means.
+    pub surplus: Surplus,
+}
+
+/// What bytes after the values of a compressed stream (read from a byte skip ≥ 0) mean.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Surplus {
+    /// Nothing: the values are the stream's first bytes after the skip (MetaIO reads what it
+    /// needs).
+    Ignored,
+    /// The header is wrong about where the values start, and it is refused (NRRD: pynrrd
+    /// refuses it; teem would read a data file's own header, a NIfTI's say, as voxels).
+    Refused,
 }
 
 /// Reads the first `values.take` values of `values.ty` from `path` and returns their bytes
@@ -122,7 +135,29 @@ pub fn read_values(
             };
             let total = needed.saturating_add(skip_bytes);
             limits.check_bytes(path, c.name(), total)?;
-            let mut bytes = limits.decompress(path, c, reader, total)?;
+            if values.surplus == Surplus::Ignored {
+                let mut bytes = limits.decompress(path, c, reader, total)?;
+                bytes.drain(..skip_bytes as usize);
+                return Ok((bytes, endian));
+            }
+            let (mut bytes, rest) = limits.decompress_counting_rest(path, c, reader, total)?;
+            let holds = total.saturating_add(rest);
+            let extra = (needed + rest).saturating_sub(whole);
+            if extra > 0 {
+                let at_most = if rest >= limits.max_bytes { "at least " } else { "" };
+                return Err(IoError::data(
+                    path,
+                    c.name(),
+                    format!(
+                        "holds {at_most}{holds} bytes, {at_most}{extra} more than a byte skip \
+                         of {skip_bytes} and {} values of {} need (a header before them?): set \
+                         `byte skip: -1` in the header to read the last bytes, or the byte \
+                         skip to where the values start",
+                        values.count,
+                        ty.name()
+                    ),
+                ));
+            }
             bytes.drain(..skip_bytes as usize);
             Ok((bytes, endian))
         }

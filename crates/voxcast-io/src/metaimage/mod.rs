@@ -41,7 +41,7 @@ use crate::limits::{Compression, Limits};
 use crate::opened::{geometry_from_axes, Opened};
 use crate::orientation::AnatomicalSpace;
 use crate::payload::{
-    clip, expand_pattern, read_header_lines, read_values, Encoding, Skip, Values,
+    clip, expand_pattern, read_header_lines, read_values, Encoding, Skip, Surplus, Values,
 };
 use crate::raw::Endian;
 use crate::scalar::{decode_scalars, ScalarType};
@@ -206,7 +206,7 @@ pub fn read_metaimage(path: &Path, limits: &Limits) -> Result<Opened, IoError> {
             }
         }
         let take = (need - read).min(per_file);
-        let values = Values { ty: header.ty, count: per_file, take };
+        let values = Values { ty: header.ty, count: per_file, take, surplus: Surplus::Ignored };
         let (b, e) = read_values(file, skip, encoding, values, header.endian, limits)?;
         out_endian = e;
         if bytes.is_empty() {

@@ -15,7 +15,9 @@
 //! - `line skip` (lines of the data file, before decompression) and `byte skip` (bytes of the
 //!   data file for raw and text data, of the decompressed stream for gzip and bzip2; `-1`:
 //!   the data ends at the end of the file, or of the decompressed stream, as teem and pynrrd
-//!   read it — a gzip data file that holds a NIfTI header before the voxels, say).
+//!   read it — a gzip data file that holds a NIfTI header before the voxels, say). A raw
+//!   data file may be longer than the values: they are its first bytes after the skips, as
+//!   teem reads them.
 //! - `data file`: one file, `LIST [subdim]` with the names on the lines after it, or a
 //!   pattern `fmt min max step [subdim]` with one `%d` conversion (`%03d` too; a negative step
 //!   counts down). Relative names are relative to the header's folder. Each file holds an
@@ -38,7 +40,10 @@
 //! `zrl` and unknown encodings, a non-spatial axis of size > 1 before a spatial one (a
 //! multi-component volume such as RGB or a vector field), sizes, spacings or vectors that do
 //! not match the dimension, fewer bytes than the header claims (the error says how many were
-//! expected and found), and anything over the [`crate::Limits`].
+//! expected and found), a compressed stream that holds more than the byte skip and the
+//! values (pynrrd refuses it too; teem would read from the skip, a data file's own header
+//! as voxels: the message says to set `byte skip: -1`), and anything over the
+//! [`crate::Limits`].
 
 mod header;
 mod write;
@@ -54,7 +59,7 @@ use voxcast::volume::Volume;
 
 use crate::limits::Limits;
 use crate::opened::{geometry_from_axes, Opened};
-use crate::payload::{read_values, Encoding, Skip, Values};
+use crate::payload::{read_values, Encoding, Skip, Surplus, Values};
 use crate::raw::Endian;
 use crate::scalar::decode_scalars;
 use crate::IoError;
@@ -111,7 +116,10 @@ pub fn read_nrrd(path: &Path, limits: &Limits) -> Result<Opened, IoError> {
             break;
         }
         let take = (need - read).min(per_file);
-        let values = Values { ty: header.ty, count: per_file, take };
+        // A compressed stream longer than its values is refused (pynrrd does; teem reads its
+        // first bytes, a NIfTI data file's header among them). Raw data files may be longer:
+        // the values are their first bytes after the skips, as teem and ITK read them.
+        let values = Values { ty: header.ty, count: per_file, take, surplus: Surplus::Refused };
         let (b, e) = read_values(file, skip, header.encoding, values, endian, limits)?;
         out_endian = e;
         if bytes.is_empty() {
@@ -422,6 +430,79 @@ mod tests {
         let o = read_nrrd(&dir.join("g.nhdr"), &Limits::default()).unwrap();
         assert_eq!(o.volume.data(), &VoxelData::U8(vec![5, 6, 7, 8].into()));
         std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// A detached header with `byte skip: 0` whose gzip data file holds a header of its own
+    /// before the voxels (pynrrd's `BallBinary30x30x30_nifti.nhdr`: a NIfTI as data file).
+    #[test]
+    fn compressed_data_longer_than_the_voxels_is_refused() {
+        let dir = scratch("surplus");
+        for (encoding, name) in [("gzip", "n.nii.gz"), ("bzip2", "n.raw.bz2")] {
+            // A 4-byte "header", then the four int16 voxels 1, 2, 3, 4.
+            let stream: Vec<u8> =
+                [0xaa, 0xbb, 0xcc, 0xdd, 1, 0, 2, 0, 3, 0, 4, 0].into_iter().collect();
+            let compressed = if encoding == "gzip" {
+                let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+                gz.write_all(&stream).unwrap();
+                gz.finish().unwrap()
+            } else {
+                let mut bz = bzip2::write::BzEncoder::new(Vec::new(), bzip2::Compression::fast());
+                bz.write_all(&stream).unwrap();
+                bz.finish().unwrap()
+            };
+            std::fs::write(dir.join(name), compressed).unwrap();
+            let header = |skip: &str| {
+                format!("NRRD0004\ntype: short\ndimension: 3\nsizes: 2 2 1\nendian: little\nencoding: {encoding}\n{skip}data file: {name}\n")
+            };
+            std::fs::write(dir.join("h.nhdr"), header("")).unwrap();
+            let err = read_nrrd(&dir.join("h.nhdr"), &Limits::default()).unwrap_err().to_string();
+            assert!(err.contains("holds 12 bytes, 4 more than"), "{err}");
+            assert!(err.contains("byte skip: -1"), "{err}");
+            assert_eq!(err.lines().count(), 1, "{err}");
+            // What the message proposes reads the voxels; so does the byte skip that fits.
+            for skip in ["byte skip: -1\n", "byte skip: 4\n"] {
+                std::fs::write(dir.join("h.nhdr"), header(skip)).unwrap();
+                let o = read_nrrd(&dir.join("h.nhdr"), &Limits::default()).unwrap();
+                assert_eq!(o.volume.data(), &VoxelData::I16(vec![1, 2, 3, 4].into()), "{skip}");
+            }
+        }
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// A raw data file longer than the voxels is read from the skip, as teem reads it (and
+    /// the in-place placement agrees).
+    #[test]
+    fn raw_data_longer_than_the_voxels_is_read_from_the_start() {
+        let dir = scratch("raw-longer");
+        std::fs::write(dir.join("r.raw"), [1u8, 2, 3, 4, 99, 99]).unwrap();
+        let h = dir.join("r.nhdr");
+        std::fs::write(
+            &h,
+            "NRRD0004\ntype: uchar\ndimension: 2\nsizes: 2 2\nencoding: raw\ndata file: r.raw\n",
+        )
+        .unwrap();
+        let o = read_nrrd(&h, &Limits::default()).unwrap();
+        assert_eq!(o.volume.data(), &VoxelData::U8(vec![1, 2, 3, 4].into()));
+        assert_eq!(placement(&h).unwrap().unwrap().offset, 0);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// pynrrd's cases in the shared data folder (peer-cases/README.md says what pynrrd does
+    /// with each): the NIfTI-as-data-file header without a byte skip is refused, the one
+    /// with `byte skip: -1` reads the reference voxels.
+    #[test]
+    fn pynrrd_nifti_data_file_cases() {
+        let Some(data) = voxcast_testkit::data_dir() else { return };
+        let cases = data.join("peer-cases");
+        let err = read_nrrd(&cases.join("BallBinary30x30x30_nifti.nhdr"), &Limits::default())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("holds 54352 bytes, 352 more than"), "{err}");
+        let reference =
+            read_nrrd(&cases.join("BallBinary30x30x30.nrrd"), &Limits::default()).unwrap();
+        let end = cases.join("BallBinary30x30x30_byteskip_minus_one_nifti.nhdr");
+        let o = read_nrrd(&end, &Limits::default()).unwrap();
+        assert_eq!(o.volume.data(), reference.volume.data());
     }
 
     #[test]
