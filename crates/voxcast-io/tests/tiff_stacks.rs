@@ -106,6 +106,108 @@ fn truncated_tiffs_are_errors_not_panics() {
     }
 }
 
+/// A one-page little-endian TIFF, written by hand (the encoder writes neither planar nor
+/// palette pages): `data` at offset 8, then each tag's values that do not fit its entry.
+/// Tags are (tag, SHORT values) or (tag, LONG values); offsets into `data` are absolute.
+fn hand_tiff(path: &Path, data: &[u8], tags: &[(u16, Vec<u16>, Vec<u32>)]) {
+    let mut out = b"II*\0\0\0\0\0".to_vec();
+    out.extend_from_slice(data);
+    let mut entries = Vec::new();
+    for (tag, shorts, longs) in tags {
+        let (kind, count, bytes): (u16, usize, Vec<u8>) = if longs.is_empty() {
+            (3, shorts.len(), shorts.iter().flat_map(|v| v.to_le_bytes()).collect())
+        } else {
+            (4, longs.len(), longs.iter().flat_map(|v| v.to_le_bytes()).collect())
+        };
+        let value = if bytes.len() <= 4 {
+            let mut inline = bytes.clone();
+            inline.resize(4, 0);
+            inline
+        } else {
+            let at = out.len() as u32;
+            out.extend_from_slice(&bytes);
+            at.to_le_bytes().to_vec()
+        };
+        entries.push((*tag, kind, count as u32, value));
+    }
+    let ifd = out.len() as u32;
+    out[4..8].copy_from_slice(&ifd.to_le_bytes());
+    out.extend_from_slice(&(entries.len() as u16).to_le_bytes());
+    for (tag, kind, count, value) in entries {
+        out.extend_from_slice(&tag.to_le_bytes());
+        out.extend_from_slice(&kind.to_le_bytes());
+        out.extend_from_slice(&count.to_le_bytes());
+        out.extend_from_slice(&value);
+    }
+    out.extend_from_slice(&0u32.to_le_bytes());
+    std::fs::write(path, out).unwrap();
+}
+
+/// RGB stored one plane per sample (scikit-image's `multipage_rgb.tif`) and palette pages
+/// are refused in one line that names what they are (the planar one said "fewer samples
+/// than its size": the decoder gives the first plane only).
+#[test]
+fn planar_rgb_and_palette_tiffs_name_their_colour() {
+    let dir = scratch("tiff-colour");
+    let planar = dir.join("planar.tif");
+    // 2x1 pixels, the R, G and B planes one strip each (equal channels: grey, were it
+    // interleaved).
+    hand_tiff(
+        &planar,
+        &[10, 20, 10, 20, 10, 20],
+        &[
+            (256, vec![2], vec![]),
+            (257, vec![1], vec![]),
+            (258, vec![8, 8, 8], vec![]),
+            (259, vec![1], vec![]),
+            (262, vec![2], vec![]),
+            (273, vec![], vec![8, 10, 12]),
+            (277, vec![3], vec![]),
+            (278, vec![1], vec![]),
+            (279, vec![], vec![2, 2, 2]),
+            (284, vec![2], vec![]),
+        ],
+    );
+    let err = read_tiff_stack(&planar, None, &Limits::default()).unwrap_err().to_string();
+    assert!(err.contains("RGB, 3 samples per pixel in separate planes"), "{err}");
+    assert!(err.contains("convert to grey first") && err.lines().count() == 1, "{err}");
+
+    let palette = dir.join("palette.tif");
+    let colour_map: Vec<u16> = (0..3 * 256).map(|i| (i % 256) as u16 * 257).collect();
+    hand_tiff(
+        &palette,
+        &[0, 1],
+        &[
+            (256, vec![2], vec![]),
+            (257, vec![1], vec![]),
+            (258, vec![8], vec![]),
+            (259, vec![1], vec![]),
+            (262, vec![3], vec![]),
+            (273, vec![], vec![8]),
+            (277, vec![1], vec![]),
+            (278, vec![1], vec![]),
+            (279, vec![], vec![2]),
+            (320, colour_map, vec![]),
+        ],
+    );
+    let err = read_tiff_stack(&palette, None, &Limits::default()).unwrap_err().to_string();
+    assert!(err.contains("palette (colour-mapped)"), "{err}");
+
+    // Interleaved RGB (SampleFormat given once per sample, which a single-value read took
+    // for "tag has invalid type"): equal channels read as grey, colour says what it is.
+    let rgb = dir.join("rgb.tif");
+    let mut enc = TiffEncoder::new(BufWriter::new(File::create(&rgb).unwrap())).unwrap();
+    enc.write_image::<colortype::RGB8>(2, 1, &[7, 7, 7, 9, 9, 9]).unwrap();
+    drop(enc);
+    let grey = read_tiff_stack(&rgb, None, &Limits::default()).unwrap();
+    assert_eq!(grey.volume.data(), &VoxelData::U8(vec![7, 9].into()));
+    let mut enc = TiffEncoder::new(BufWriter::new(File::create(&rgb).unwrap())).unwrap();
+    enc.write_image::<colortype::RGB8>(2, 1, &[1, 2, 3, 4, 5, 6]).unwrap();
+    drop(enc);
+    let err = read_tiff_stack(&rgb, None, &Limits::default()).unwrap_err().to_string();
+    assert!(err.contains("RGB, 3 samples per pixel with colour"), "{err}");
+}
+
 fn write_png(
     path: &Path,
     width: u32,

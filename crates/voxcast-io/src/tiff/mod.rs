@@ -14,10 +14,12 @@
 //! - Spacing from the caller (`--spacing`; 1, 1, 1 otherwise): TIFF resolution tags are not
 //!   read. The origin is 0 and the direction the identity; there is no anatomical space.
 //!
-//! **Rejected:** colour that is not grey, palette, CMYK, YCbCr, Lab and multi-band pages,
-//! JPEG- and fax-compressed TIFF, pages or slices whose size or sample type differ from the
-//! first, a multi-page TIFF inside a slice folder, duplicate slice numbers, and anything over
-//! the [`Limits`] (checked page by page before each is decoded).
+//! **Rejected** (the message names the colour and its samples per pixel): colour that is not
+//! grey, RGB stored one plane per sample (`PlanarConfiguration` 2), palette, CMYK, YCbCr,
+//! Lab and multi-band pages, JPEG- and fax-compressed TIFF, pages or slices whose size or
+//! sample type differ from the first, a multi-page TIFF inside a slice folder, duplicate
+//! slice numbers, and anything over the [`Limits`] (checked page by page before each is
+//! decoded).
 
 use std::fs::File;
 use std::io::BufReader;
@@ -130,27 +132,86 @@ fn open_tiff(path: &Path, limits: &Limits) -> Result<Decoder<BufReader<File>>, I
     Ok(Decoder::new(BufReader::new(file)).map_err(|e| tiff_error(path, e))?.with_limits(tl))
 }
 
+/// What voxcast reads of TIFF colour, for messages.
+const GREY_PAGES: &str =
+    "voxcast reads grey pages, and interleaved RGB ones whose channels are all equal: convert to grey first";
+
+/// A page's colour in words, with its samples per pixel (for messages).
+fn colour_words(color: ColorType) -> String {
+    let (what, samples) = match color {
+        ColorType::Gray(_) => ("grey", 1),
+        ColorType::GrayA(_) => ("grey with alpha", 2),
+        ColorType::RGB(_) => ("RGB", 3),
+        ColorType::RGBA(_) => ("RGBA", 4),
+        ColorType::Palette(_) => ("palette (colour-mapped)", 1),
+        ColorType::CMYK(_) => ("CMYK", 4),
+        ColorType::CMYKA(_) => ("CMYK with alpha", 5),
+        ColorType::YCbCr(_) => ("YCbCr", 3),
+        ColorType::Lab(_) => ("CIE L*a*b*", 3),
+        ColorType::Multiband { num_samples, .. } => ("multi-band", num_samples),
+        _ => ("unknown colour", 0),
+    };
+    match samples {
+        0 => what.to_string(),
+        1 => format!("{what}, 1 sample per pixel"),
+        n => format!("{what}, {n} samples per pixel"),
+    }
+}
+
+/// The first value of an unsigned tag: writers may give one per sample (`SampleFormat` 1, 1,
+/// 1 for RGB), which a single-value read refuses as "tag has invalid type".
+fn first_value(
+    path: &Path,
+    decoder: &mut Decoder<BufReader<File>>,
+    tag: tiff::tags::Tag,
+) -> Result<Option<u16>, IoError> {
+    let values = decoder.find_tag_unsigned_vec::<u16>(tag).map_err(|e| tiff_error(path, e))?;
+    Ok(values.and_then(|v| v.first().copied()))
+}
+
 /// The sample type of a TIFF page, before it is decoded.
 fn tiff_page_type(
     path: &Path,
     decoder: &mut Decoder<BufReader<File>>,
 ) -> Result<ScalarType, IoError> {
+    // Palette pages: the decoder refuses them with words of its own; name them here.
+    let photometric = first_value(path, decoder, tiff::tags::Tag::PhotometricInterpretation)?;
+    if photometric == Some(3) {
+        return Err(IoError::unsupported_field(
+            path,
+            "PhotometricInterpretation",
+            format!("3: {}", colour_words(ColorType::Palette(0))),
+            GREY_PAGES,
+        ));
+    }
     let color = decoder.colortype().map_err(|e| tiff_error(path, e))?;
     let bits = match color {
-        ColorType::Gray(b) | ColorType::RGB(b) | ColorType::RGBA(b) | ColorType::GrayA(b) => b,
+        ColorType::Gray(b) => b,
+        ColorType::RGB(b) | ColorType::RGBA(b) | ColorType::GrayA(b) => {
+            // One plane per sample: the decoder gives the first plane only, so the page would
+            // look short; say what it is instead.
+            let planar =
+                first_value(path, decoder, tiff::tags::Tag::PlanarConfiguration)?.unwrap_or(1);
+            if planar == 2 {
+                return Err(IoError::unsupported_field(
+                    path,
+                    "PlanarConfiguration",
+                    format!("2: {} in separate planes", colour_words(color)),
+                    GREY_PAGES,
+                ));
+            }
+            b
+        }
         other => {
             return Err(IoError::unsupported_field(
                 path,
                 "PhotometricInterpretation",
-                format!("{other:?}"),
-                "grey pages are read",
+                colour_words(other),
+                GREY_PAGES,
             ))
         }
     };
-    let format = decoder
-        .find_tag_unsigned::<u16>(tiff::tags::Tag::SampleFormat)
-        .map_err(|e| tiff_error(path, e))?
-        .unwrap_or(1);
+    let format = first_value(path, decoder, tiff::tags::Tag::SampleFormat)?.unwrap_or(1);
     let ty = match (format, bits) {
         (1, 8) => ScalarType::U8,
         (1, 16) => ScalarType::U16,
@@ -181,7 +242,8 @@ fn tiff_page(
     ty: ScalarType,
 ) -> Result<Slice, IoError> {
     let (width, height) = decoder.dimensions().map_err(|e| tiff_error(path, e))?;
-    let channels = match decoder.colortype().map_err(|e| tiff_error(path, e))? {
+    let color = decoder.colortype().map_err(|e| tiff_error(path, e))?;
+    let channels = match color {
         ColorType::Gray(_) => 1,
         ColorType::GrayA(_) => 2,
         ColorType::RGB(_) => 3,
@@ -197,7 +259,11 @@ fn tiff_page(
                 return Err(IoError::data(
                     path,
                     "TIFF data",
-                    "the page holds fewer samples than its size",
+                    format!(
+                        "the page holds {} samples, fewer than {width}x{height} pixels of {} need",
+                        v.len(),
+                        colour_words(color)
+                    ),
                 ));
             }
             let mut bytes = Vec::with_capacity(pixels * ty.size_bytes());
@@ -207,8 +273,8 @@ fn tiff_page(
                     return Err(IoError::unsupported_field(
                         path,
                         "PhotometricInterpretation",
-                        "RGB with colour",
-                        "grey pages (or RGB with equal channels) are read",
+                        format!("{} with colour", colour_words(color)),
+                        GREY_PAGES,
                     ));
                 }
                 let $x = colour[0];

@@ -564,14 +564,12 @@ fn active_scalars<'a>(path: &Path, markup: &'a Markup, p: usize) -> Result<&'a E
             has_cells = true;
         }
     }
+    let cells_only = || {
+        IoError::unsupported_field(path, "CellData", "without PointData", "only point data is read")
+    };
     let Some((i, pd)) = point_data else {
         return Err(if has_cells {
-            IoError::unsupported_field(
-                path,
-                "CellData",
-                "without PointData",
-                "only point data is read",
-            )
+            cells_only()
         } else {
             IoError::header(path, "PointData", "missing")
         });
@@ -581,6 +579,10 @@ fn active_scalars<'a>(path: &Path, markup: &'a Markup, p: usize) -> Result<&'a E
         .take_while(|e| e.depth > pd.depth)
         .filter(|e| e.name == "DataArray" && e.depth == pd.depth + 1)
         .collect();
+    if arrays.is_empty() && has_cells {
+        // An empty <PointData/> beside the values in <CellData> (pyvista's channels.vti).
+        return Err(cells_only());
+    }
     let wanted = pd.attr("Scalars");
     let array = match wanted {
         Some(name) => arrays.iter().find(|a| a.attr("Name") == Some(name)).or(arrays.first()),
@@ -817,5 +819,15 @@ mod tests {
         );
         let p = write("r.vti", b"<VTKFile type=\"RectilinearGrid\"></VTKFile>");
         assert!(matches!(read_vti(&p, &Limits::default()), Err(IoError::UnsupportedField { .. })));
+    }
+
+    /// An empty `<PointData>` beside the values in `<CellData>` (pyvista's `channels.vti`)
+    /// names the cell data, not a missing array.
+    #[test]
+    fn empty_point_data_beside_cell_data_names_the_cells() {
+        let xml = "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 0 0 0\"><Piece Extent=\"0 1 0 0 0 0\"><PointData>\n</PointData><CellData Scalars=\"c\"><DataArray type=\"UInt8\" Name=\"c\" format=\"ascii\">1</DataArray></CellData></Piece></ImageData></VTKFile>";
+        let p = write("cells.vti", xml.as_bytes());
+        let err = read_vti(&p, &Limits::default()).unwrap_err().to_string();
+        assert!(err.contains("CellData") && err.contains("only point data"), "{err}");
     }
 }
