@@ -1,6 +1,6 @@
 //! Fuzzes voxcast-io's DICOM series reader with arbitrary single Part 10 files: the element
 //! structure check, dicom-rs' parser and pixel decoders (behind the containment), the RLE
-//! decoder, and the series geometry.
+//! and JPEG Extended decoders, and the series geometry.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;

@@ -5,7 +5,7 @@
 //! the test), and never slower than a second.
 //!
 //! The files: NRRD (raw and gzip), MetaImage, NIfTI, VTK legacy and XML, and DICOM
-//! (explicit and implicit VR with a sequence, RLE Lossless) made here; with the shared data,
+//! (explicit and implicit VR with a sequence, RLE Lossless, 12-bit JPEG Extended) made here; with the shared data,
 //! a JPEG 2000 CT slice (its header every fourth byte, its code stream every 997th). The
 //! inputs fuzzing found (`fuzz/regressions/TARGET/`) are read too, each as it is.
 

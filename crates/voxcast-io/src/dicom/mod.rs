@@ -21,8 +21,9 @@
 //! - Pixels: one sample per pixel (MONOCHROME1/2; MONOCHROME1 is kept as stored, with a
 //!   warning), Bits Allocated 8, 16 or 32, signed or unsigned, masked to Bits Stored (sign
 //!   extended when signed). Transfer syntaxes: implicit and explicit VR little endian,
-//!   deflated explicit VR little endian, JPEG baseline/extended/lossless, RLE lossless and
-//!   JPEG 2000 (lossless and lossy, through the pure-Rust `openjp2` port of OpenJPEG).
+//!   deflated explicit VR little endian, JPEG baseline and lossless, JPEG extended (8 and
+//!   12 bits, by our own decoder, `jpeg/`), RLE lossless and JPEG 2000 (lossless and lossy,
+//!   through the pure-Rust `openjp2` port of OpenJPEG).
 //! - Rescale Slope/Intercept (per frame in enhanced objects): applied when not (1, 0);
 //!   integral results take the smallest native integer type that holds them (so CT in
 //!   Hounsfield units is i16), others f32 (see [`crate::nifti`]'s rescale rule). Without a
@@ -40,9 +41,11 @@
 //! **Damaged files** are refused with one line, never a panic or a runaway allocation: each
 //! file's element structure is walked before dicom-rs reads it (`structure.rs`: every length
 //! within what holds it, so no value is larger than the file), RLE fragments are checked
-//! against their frame before decoding (`rle.rs`), and a panic inside dicom-rs' decoders is
+//! against their frame before decoding (`rle.rs`), JPEG Extended streams are decoded with
+//! every length checked (`jpeg/`), and a panic inside dicom-rs' decoders is
 //! contained at the call ([`crate::contain`]) and reported as the file's error.
 
+mod jpeg;
 mod meta;
 mod rle;
 mod series;
@@ -55,6 +58,16 @@ pub use series::{list_series, read_dicom_series, DicomOptions, SeriesInfo};
 pub const FORMAT: &str = "DICOM series";
 
 use crate::orientation::AnatomicalSpace;
+
+/// The pixel data layout a file's fragments must decode to.
+#[derive(Debug, Clone)]
+pub(crate) struct FrameShape {
+    pub rows: u32,
+    pub columns: u32,
+    pub samples: u16,
+    pub bits_allocated: u16,
+    pub frames: u32,
+}
 
 /// The space DICOM geometry is in.
 pub const SPACE: AnatomicalSpace = AnatomicalSpace::Lps;

@@ -15,19 +15,11 @@
 
 use std::path::Path;
 
+use super::FrameShape;
 use crate::IoError;
 
 /// The RLE Lossless transfer syntax.
 pub const RLE_LOSSLESS: &str = "1.2.840.10008.1.2.5";
-
-/// The pixel data layout a fragment must decode to.
-pub(crate) struct FrameShape {
-    pub rows: u32,
-    pub columns: u32,
-    pub samples: u16,
-    pub bits_allocated: u16,
-    pub frames: u32,
-}
 
 /// Checks the RLE fragments `fragments` (one per frame) against `shape` (a decode whose
 /// frames are dropped).

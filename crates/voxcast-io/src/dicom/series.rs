@@ -9,9 +9,10 @@ use dicom_pixeldata::PixelDecoder;
 use voxcast::volume::{Geometry, VoxelData};
 use voxcast::Volume;
 
+use super::jpeg::{decode_jpeg, JPEG_EXTENDED};
 use super::meta::{cross, is_dicom_file, read_meta, FileMeta, SliceMeta};
-use super::rle::{decode_rle, FrameShape, RLE_LOSSLESS};
-use super::{FORMAT, SPACE};
+use super::rle::{decode_rle, RLE_LOSSLESS};
+use super::{FrameShape, FORMAT, SPACE};
 use crate::contain::contained;
 use crate::limits::Limits;
 use crate::nifti::rescale::{from_real, rescale_scalars};
@@ -411,10 +412,11 @@ fn stored_type(m: &FileMeta) -> ScalarType {
     }
 }
 
-/// A file's decoded frames: by dicom-rs, or RLE by [`decode_rle`] (frames of `.1` bytes).
+/// A file's decoded frames: by dicom-rs, or by our own RLE ([`decode_rle`]) and JPEG
+/// Extended ([`decode_jpeg`]) decoders (frames of `.1` bytes).
 enum Frames {
     Decoded(dicom_pixeldata::DecodedPixelData<'static>),
-    Rle(Vec<u8>, usize),
+    Own(Vec<u8>, usize),
 }
 
 impl Frames {
@@ -423,7 +425,7 @@ impl Frames {
             Frames::Decoded(d) => d
                 .frame_data(frame)
                 .map_err(|e| IoError::data(path, "PixelData", format!("frame {frame}: {e}"))),
-            Frames::Rle(bytes, len) => {
+            Frames::Own(bytes, len) => {
                 let at = frame as usize * len;
                 bytes.get(at..at + len).ok_or_else(|| {
                     IoError::data(path, "PixelData", format!("frame {frame} is missing"))
@@ -469,21 +471,23 @@ fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<V
                     ));
                 }
             }
-            let rle = (m.transfer_syntax == RLE_LOSSLESS)
-                .then(|| pixel_data.and_then(|e| e.value().fragments()))
-                .flatten();
-            let frames = match rle {
-                Some(fragments) => {
-                    let shape = FrameShape {
-                        rows: m.rows,
-                        columns: m.columns,
-                        samples: m.samples,
-                        bits_allocated: m.bits_allocated,
-                        frames: m.frames,
-                    };
-                    Frames::Rle(decode_rle(&m.path, fragments, &shape)?, frame_len)
+            let fragments = pixel_data.and_then(|e| e.value().fragments());
+            let offsets = pixel_data.and_then(|e| e.value().offset_table()).unwrap_or(&[]);
+            let shape = FrameShape {
+                rows: m.rows,
+                columns: m.columns,
+                samples: m.samples,
+                bits_allocated: m.bits_allocated,
+                frames: m.frames,
+            };
+            let frames = match (m.transfer_syntax.as_str(), fragments) {
+                (RLE_LOSSLESS, Some(fragments)) => {
+                    Frames::Own(decode_rle(&m.path, fragments, &shape)?, frame_len)
                 }
-                None => Frames::Decoded(contained(&m.path, "PixelData", || {
+                (JPEG_EXTENDED, Some(fragments)) => {
+                    Frames::Own(decode_jpeg(&m.path, fragments, offsets, &shape)?, frame_len)
+                }
+                _ => Frames::Decoded(contained(&m.path, "PixelData", || {
                     obj.decode_pixel_data()
                         .map(|d| d.to_owned())
                         .map_err(|e| IoError::data(&m.path, "PixelData", e.to_string()))

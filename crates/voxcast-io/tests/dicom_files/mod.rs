@@ -1,8 +1,10 @@
 //! Small DICOM files made with dicom-rs for the tests: a 4×4 MR slice in any transfer
-//! syntax (uncompressed, or RLE Lossless), with a referenced-image sequence, and room to
-//! change or remove attributes.
+//! syntax (uncompressed, RLE Lossless, or 12-bit JPEG Extended made by [`jpeg_encoder`]),
+//! with a referenced-image sequence, and room to change or remove attributes.
 
 #![allow(dead_code)]
+
+pub mod jpeg_encoder;
 
 use std::path::{Path, PathBuf};
 
@@ -17,6 +19,8 @@ pub const EXPLICIT: &str = "1.2.840.10008.1.2.1";
 pub const IMPLICIT: &str = "1.2.840.10008.1.2";
 /// RLE Lossless.
 pub const RLE: &str = "1.2.840.10008.1.2.5";
+/// JPEG Extended (Process 2 & 4).
+pub const JPEG_EXTENDED: &str = "1.2.840.10008.1.2.4.51";
 
 /// Sets `tag` to the strings `values` (backslash-separated in the file).
 pub fn strings(obj: &mut InMemDicomObject, tag: Tag, vr: VR, values: &[&str]) {
@@ -74,6 +78,39 @@ pub fn put_rle_pixels(obj: &mut InMemDicomObject) {
     obj.put(DataElement::new(tags::PIXEL_DATA, VR::OB, seq));
 }
 
+/// Encapsulated pixel data: `fragments` (each padded to an even length) after the Basic
+/// Offset Table `offsets`.
+pub fn put_fragments(obj: &mut InMemDicomObject, offsets: Vec<u32>, fragments: Vec<Vec<u8>>) {
+    let fragments: Vec<Vec<u8>> = fragments
+        .into_iter()
+        .map(|mut f| {
+            if f.len() % 2 == 1 {
+                f.push(0);
+            }
+            f
+        })
+        .collect();
+    let seq = PixelFragmentSequence::new(offsets, fragments);
+    obj.put(DataElement::new(tags::PIXEL_DATA, VR::OB, seq));
+}
+
+/// Sets Rows, Columns, Bits Stored and High Bit.
+pub fn set_size(obj: &mut InMemDicomObject, columns: u16, rows: u16, bits_stored: u16) {
+    obj.put(DataElement::new(tags::ROWS, VR::US, PrimitiveValue::from(rows)));
+    obj.put(DataElement::new(tags::COLUMNS, VR::US, PrimitiveValue::from(columns)));
+    obj.put(DataElement::new(tags::BITS_STORED, VR::US, PrimitiveValue::from(bits_stored)));
+    obj.put(DataElement::new(tags::HIGH_BIT, VR::US, PrimitiveValue::from(bits_stored - 1)));
+}
+
+/// One 12-bit 4×4 frame as JPEG Extended (quantisation by 2, a restart interval of 1):
+/// pixel i is 250·i.
+pub fn put_jpeg12_pixels(obj: &mut InMemDicomObject) {
+    let pixels: Vec<u16> = (0..16u16).map(|i| 250 * i).collect();
+    let o = jpeg_encoder::JpegOptions { quant: [2; 64], restart: 1, ..Default::default() };
+    set_size(obj, 4, 4, 12);
+    put_fragments(obj, vec![], vec![jpeg_encoder::encode_jpeg(&pixels, 4, 4, 1, &o)]);
+}
+
 /// Writes `obj` as a Part 10 file in `syntax`.
 pub fn write(obj: InMemDicomObject, path: &Path, syntax: &str) -> PathBuf {
     let class = obj
@@ -90,8 +127,8 @@ pub fn write(obj: InMemDicomObject, path: &Path, syntax: &str) -> PathBuf {
     path.to_path_buf()
 }
 
-/// The three small slices of the byte-flip sweep: explicit and implicit VR (16 bits), RLE
-/// (8 bits), as (name, bytes).
+/// The small slices of the byte-flip sweep: explicit and implicit VR (16 bits), RLE
+/// (8 bits), JPEG Extended (12 bits), as (name, bytes).
 pub fn small_slices(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out = Vec::new();
     for (name, syntax) in [("explicit.dcm", EXPLICIT), ("implicit.dcm", IMPLICIT)] {
@@ -104,5 +141,9 @@ pub fn small_slices(dir: &Path) -> Vec<(String, Vec<u8>)> {
     put_rle_pixels(&mut obj);
     let path = write(obj, &dir.join("rle.dcm"), RLE);
     out.push(("rle.dcm".to_string(), std::fs::read(path).unwrap()));
+    let mut obj = mr_slice(16);
+    put_jpeg12_pixels(&mut obj);
+    let path = write(obj, &dir.join("jpeg12.dcm"), JPEG_EXTENDED);
+    out.push(("jpeg12.dcm".to_string(), std::fs::read(path).unwrap()));
     out
 }
