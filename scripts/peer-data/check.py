@@ -4,7 +4,10 @@
 Every volume-like test file that ships in the pydicom and nibabel wheels (DICOM, NIfTI,
 ANALYZE pairs) is read by `voxcast convert FILE out.nrrd` and by pydicom (with its modality
 LUT) or nibabel (scaled data, its affine); the voxels, spacing, origin and axes must agree
-exactly (floats to 1e-6 relative). A file voxcast refuses must be refused in one line with
+exactly (floats to 1e-6 relative), except lossy JPEG (baseline and extended), where
+conforming decoders' inverse DCTs may differ by one grey level (ISO/IEC 10918-2): voxcast
+gives libjpeg's samples (GDCM, DCMTK), pydicom's pylibjpeg plugin another IDCT's, so they
+must agree within 1 stored unit (counted apart). A file voxcast refuses must be refused in one line with
 exit code 2; refusals are listed with their reason and counted (colour, JPEG-LS, objects
 that are not images, … are expected). Exit 1 on any mismatch, crash, or multi-line error.
 
@@ -84,14 +87,26 @@ def reference_nifti(path):
     return (data, img.affine), None
 
 
-def same_values(a, b):
+# Lossy JPEG: decoders may differ by one grey level (their IDCTs).
+LOSSY_JPEG = {"1.2.840.10008.1.2.4.50", "1.2.840.10008.1.2.4.51"}
+
+
+def lossy_tolerance(path):
+    """How far voxcast's voxels may be from pydicom's: 1 stored unit (scaled by the rescale
+    slope) for lossy JPEG, else 0."""
+    ds = pydicom.dcmread(str(path), force=True, stop_before_pixels=True)
+    syntax = str(getattr(getattr(ds, "file_meta", None), "TransferSyntaxUID", ""))
+    return abs(float(ds.get("RescaleSlope", 1) or 1)) if syntax in LOSSY_JPEG else 0.0
+
+
+def same_values(a, b, tolerance=0.0):
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     if a.shape != b.shape:
         return f"shape {a.shape} vs {b.shape}"
     if np.array_equal(a, b, equal_nan=True):
         return None
-    if np.allclose(a, b, rtol=1e-6, atol=1e-6, equal_nan=True):
+    if np.allclose(a, b, rtol=1e-6, atol=max(1e-6, tolerance * (1 + 1e-9)), equal_nan=True):
         return None
     return f"values differ (max |d| {np.nanmax(np.abs(a - b)):.6g})"
 
@@ -109,7 +124,8 @@ def main():
             or (p.suffix == ".hdr" and p.with_suffix(".img").exists())
         )
     )
-    counts = {"files": 0, "exact": 0, "refused": 0, "not compared": 0, "wrong": 0, "crash": 0}
+    counts = {"files": 0, "exact": 0, "within 1 (lossy JPEG)": 0, "refused": 0,
+              "not compared": 0, "wrong": 0, "crash": 0}
     refused, wrong = [], []
     with tempfile.TemporaryDirectory() as tmp:
         work = pathlib.Path(tmp)
@@ -127,6 +143,7 @@ def main():
                     refused.append(f"{name}: {lines[0].split(': ', 2)[-1][:160]}")
                 continue
             data, axes, origin = got
+            approximate = False
             try:
                 if path.suffix.lower() == ".dcm":
                     ref, why = reference_dicom(path)
@@ -134,10 +151,15 @@ def main():
                         counts["not compared"] += 1
                         continue
                     vox, ps, ipp, step = ref
-                    problem = same_values(data, vox)
+                    tolerance = lossy_tolerance(path)
+                    problem = same_values(data, vox, tolerance)
                     if problem and data.shape == vox.shape:
                         # Frames sorted by position may run the other way.
-                        problem = same_values(data, vox[:, :, ::-1]) and problem
+                        problem = same_values(data, vox[:, :, ::-1], tolerance) and problem
+                    approximate = bool(tolerance) and not problem and data.shape == vox.shape
+                    approximate = approximate and not (
+                        np.array_equal(data, vox) or np.array_equal(data, vox[:, :, ::-1])
+                    )
                     spacing = np.linalg.norm(axes, axis=1)
                     if not problem and not np.allclose(spacing[:2], [ps[1], ps[0]], rtol=1e-6):
                         problem = f"spacing {spacing[:2]} vs PixelSpacing {ps}"
@@ -162,6 +184,8 @@ def main():
             if problem:
                 counts["wrong"] += 1
                 wrong.append(f"{name}: {problem}")
+            elif approximate:
+                counts["within 1 (lossy JPEG)"] += 1
             else:
                 counts["exact"] += 1
     for line in refused:
