@@ -10,6 +10,8 @@ macro_rules! outln {
 }
 
 mod commands;
+#[cfg(feature = "mpi")]
+mod distributed;
 mod label;
 mod large;
 mod scene;
@@ -50,6 +52,16 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    #[cfg(feature = "mpi")]
+    if distributed::launched_by_mpirun() {
+        return distributed::main();
+    }
+    if ranks_without_mpi() {
+        eprintln!(
+            "voxcast: error: started by mpirun with several ranks, but this voxcast was built without MPI: build it with --features mpi (each rank would render the whole volume alone)"
+        );
+        return ExitCode::from(2);
+    }
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) if !e.use_stderr() => {
@@ -84,4 +96,13 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// True when mpirun started this process as one of several ranks while the `mpi` feature is
+/// off.
+fn ranks_without_mpi() -> bool {
+    !cfg!(feature = "mpi")
+        && ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE"].iter().any(|v| {
+            std::env::var(v).ok().and_then(|n| n.parse::<usize>().ok()).is_some_and(|n| n > 1)
+        })
 }

@@ -144,24 +144,43 @@ impl RawBricks {
     }
 
     /// The voxels `region` (half-open per axis, inside the dims) as a volume placed where
-    /// they lie in the file's grid.
+    /// they lie in the file's grid; read a row at a time into their typed buffer, so that
+    /// reading takes the region's voxels and one row.
     pub fn read_region(&self, region: &[Range<usize>; 3]) -> Result<Volume, IoError> {
-        let [nx, ny, _] = self.geometry.dims();
-        let size = self.voxel_type.size_bytes() as u64;
-        let row = region[0].len();
-        let mut bytes = vec![0u8; self.region_bytes(region) as usize];
-        let mut at = 0;
-        for k in region[2].clone() {
-            for j in region[1].clone() {
-                let voxel = (k as u64 * ny as u64 + j as u64) * nx as u64 + region[0].start as u64;
-                let offset = self.header + voxel * size;
-                let end = at + row * size as usize;
-                self.file
-                    .read_exact_at(&mut bytes[at..end], offset)
-                    .map_err(|e| IoError::os(&self.path, e))?;
-                at = end;
-            }
-        }
+        let little = self.endian == Endian::Little;
+        let data = match self.voxel_type {
+            VoxelType::U8 => VoxelData::U8(self.read_typed(region, |b: [u8; 1]| b[0])?.into()),
+            VoxelType::U16 => VoxelData::U16(
+                self.read_typed(region, |b| {
+                    if little {
+                        u16::from_le_bytes(b)
+                    } else {
+                        u16::from_be_bytes(b)
+                    }
+                })?
+                .into(),
+            ),
+            VoxelType::I16 => VoxelData::I16(
+                self.read_typed(region, |b| {
+                    if little {
+                        i16::from_le_bytes(b)
+                    } else {
+                        i16::from_be_bytes(b)
+                    }
+                })?
+                .into(),
+            ),
+            VoxelType::F32 => VoxelData::F32(
+                self.read_typed(region, |b| {
+                    if little {
+                        f32::from_le_bytes(b)
+                    } else {
+                        f32::from_be_bytes(b)
+                    }
+                })?
+                .into(),
+            ),
+        };
         let dims = region.clone().map(|r| r.len());
         let corner = glam::DVec3::new(
             region[0].start as f64,
@@ -171,7 +190,29 @@ impl RawBricks {
         let geometry = Geometry::with_spacing(dims, self.geometry.spacing())?
             .with_direction(self.geometry.direction())?
             .with_origin(self.geometry.world_from_voxel(corner).to_array())?;
-        Ok(Volume::new(geometry, decode(&bytes, self.voxel_type, self.endian))?)
+        Ok(Volume::new(geometry, data)?)
+    }
+
+    /// The voxels of `region` in order, each of `N` bytes turned into a `T` by `value`.
+    fn read_typed<T, const N: usize>(
+        &self,
+        region: &[Range<usize>; 3],
+        value: impl Fn([u8; N]) -> T,
+    ) -> Result<Vec<T>, IoError> {
+        let [nx, ny, _] = self.geometry.dims();
+        let row = region[0].len();
+        let mut out = Vec::with_capacity(region.iter().map(|r| r.len()).product());
+        let mut bytes = vec![0u8; row * N];
+        for k in region[2].clone() {
+            for j in region[1].clone() {
+                let voxel = (k as u64 * ny as u64 + j as u64) * nx as u64 + region[0].start as u64;
+                self.file
+                    .read_exact_at(&mut bytes, self.header + voxel * N as u64)
+                    .map_err(|e| IoError::os(&self.path, e))?;
+                out.extend(bytes.chunks_exact(N).map(|c| value(c.try_into().expect("N bytes"))));
+            }
+        }
+        Ok(out)
     }
 
     /// The summary for `grid` with `ghost` layers per brick: from the cache folder where a

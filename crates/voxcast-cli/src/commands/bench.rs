@@ -20,24 +20,27 @@ use crate::scene::{cli, load, open_volume};
 #[derive(Debug, Args)]
 pub struct BenchCommand {
     #[command(flatten)]
-    scene: Scene,
+    pub(crate) scene: Scene,
     /// Timed frames (after one warm-up frame)
     #[arg(long, default_value_t = 10)]
-    frames: usize,
+    pub(crate) frames: usize,
     /// Read options from a JSON scene file (flags win over it)
     #[arg(long)]
-    scene_file: Option<std::path::PathBuf>,
+    pub(crate) scene_file: Option<std::path::PathBuf>,
     /// Worker threads (0: all cores)
     #[arg(long)]
-    threads: Option<usize>,
+    pub(crate) threads: Option<usize>,
     /// Print JSON (keys median_ms, min_ms, samples, samples_per_s, …)
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
+    #[command(flatten)]
+    pub(crate) across: super::Across,
 }
 
 impl BenchCommand {
     /// Runs the frames and prints the figures.
     pub fn run(self) -> Result<()> {
+        self.across.refuse_without_mpirun()?;
         if self.frames == 0 || self.frames > 100_000 {
             bail!("--frames must be between 1 and 100000");
         }

@@ -16,30 +16,33 @@ use crate::scene::{cli, load};
 #[derive(Debug, Args)]
 pub struct RenderCommand {
     #[command(flatten)]
-    scene: Scene,
+    pub(crate) scene: Scene,
     /// Output PNG
     #[arg(short, long, default_value = "voxcast.png")]
-    output: PathBuf,
+    pub(crate) output: PathBuf,
     /// Bits per channel in the PNG: 8 or 16
     #[arg(long, default_value_t = 8, value_parser = parse_depth)]
-    depth: u8,
+    pub(crate) depth: u8,
     /// Read options from a JSON scene file (flags win over it)
     #[arg(long)]
-    scene_file: Option<PathBuf>,
+    pub(crate) scene_file: Option<PathBuf>,
     /// Write the options used, every default explicit, to a JSON scene file
     #[arg(long)]
-    save_scene: Option<PathBuf>,
+    pub(crate) save_scene: Option<PathBuf>,
     /// Worker threads (0: all cores)
     #[arg(long)]
-    threads: Option<usize>,
+    pub(crate) threads: Option<usize>,
     /// Inputs whose voxels take more render brick by brick, read from the file (raw) [default: half of the available memory]
     #[arg(long, value_parser = crate::large::parse_size, help_heading = "Large data")]
     memory_limit: Option<u64>,
+    #[command(flatten)]
+    pub(crate) across: super::Across,
 }
 
 impl RenderCommand {
     /// Renders and writes the image.
     pub fn run(self) -> Result<()> {
+        self.across.refuse_without_mpirun()?;
         let scene = load(&self.scene, self.scene_file.as_deref())?;
         let (limit, _) = crate::large::memory_limit(self.memory_limit);
         if let Some(file) = crate::large::oversized(&scene, limit)? {

@@ -12,7 +12,7 @@
 //! [0, 1]. On the xy plane the density peaks at a quarter of that, and at the faces of the
 //! ±20 cube along z it has fallen to about 1 %.
 
-use super::{axis, sample as sample_grid};
+use super::{axis, sample as sample_grid, Region};
 use crate::volume::{VoxelData, VoxelType};
 
 /// Half the width of the sampled cube, in Bohr radii.
@@ -27,9 +27,9 @@ pub fn hydrogen_3dz2(x: f64, y: f64, z: f64) -> f64 {
     angular * angular * (-2.0 * r2.sqrt() / 3.0).exp() / peak
 }
 
-pub(super) fn sample(n: usize, ty: VoxelType, range: [f64; 2]) -> VoxelData {
+pub(super) fn sample(n: usize, ty: VoxelType, range: [f64; 2], region: &Region) -> VoxelData {
     let c = axis(n, HYDROGEN_HALF_WIDTH);
-    sample_grid(n, ty, range, |i, j, k| hydrogen_3dz2(c[i], c[j], c[k]))
+    sample_grid(n, ty, range, region, |i, j, k| hydrogen_3dz2(c[i], c[j], c[k]))
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@
 
 use std::f64::consts::PI;
 
-use super::{axis, sample as sample_grid};
+use super::{axis, sample as sample_grid, Region};
 use crate::volume::{VoxelData, VoxelType};
 
 /// The weight α of the radial term.
@@ -39,7 +39,7 @@ fn combine(axial: f64, radial: f64) -> f64 {
     (axial + radial) / (2.0 * (1.0 + ML_ALPHA))
 }
 
-pub(super) fn sample(n: usize, ty: VoxelType, range: [f64; 2]) -> VoxelData {
+pub(super) fn sample(n: usize, ty: VoxelType, range: [f64; 2], region: &Region) -> VoxelData {
     let c = axis(n, 1.0);
     // The radial term depends on (x, y) only and the axial term on z only: tabulate both, so
     // that a voxel costs one addition (the same operations as `marschner_lobb`, bit for bit).
@@ -50,7 +50,7 @@ pub(super) fn sample(n: usize, ty: VoxelType, range: [f64; 2]) -> VoxelData {
             radial((x * x + y * y).sqrt())
         })
         .collect();
-    sample_grid(n, ty, range, |i, j, k| combine(axial[k], radial[i + n * j]))
+    sample_grid(n, ty, range, region, |i, j, k| combine(axial[k], radial[i + n * j]))
 }
 
 #[cfg(test)]

@@ -149,15 +149,33 @@ impl Phantom {
     /// The phantom as an n³ volume of `ty` (unit spacing, origin zero). `n` must be in
     /// [`MIN_SIZE`]..=[`MAX_SIZE`].
     pub fn generate(self, n: usize, ty: VoxelType) -> Result<Volume, PhantomError> {
+        self.generate_region(n, ty, &[0..n, 0..n, 0..n])
+    }
+
+    /// The voxels `region` (half-open per axis, inside n³) of the n³ phantom, placed where
+    /// they lie (origin at the region's first voxel): the same values as those voxels of
+    /// [`Phantom::generate`], computed without the rest (a process of a distributed render
+    /// evaluates its own box).
+    pub fn generate_region(
+        self,
+        n: usize,
+        ty: VoxelType,
+        region: &Region,
+    ) -> Result<Volume, PhantomError> {
         check_size(n)?;
-        let geometry = Geometry::new([n; 3])?;
+        let size: [usize; 3] = std::array::from_fn(|a| region[a].len());
+        if (0..3).any(|a| region[a].end > n || region[a].is_empty()) {
+            return Err(PhantomError::Volume(VolumeError::ZeroDims(size)));
+        }
+        let origin = region.clone().map(|r| r.start as f64);
+        let geometry = Geometry::new(size)?.with_origin(origin)?;
         let range = self.natural_range(n);
         let data = match self {
-            Phantom::SheppLogan => shepp_logan::sample(n, ty, range),
-            Phantom::MarschnerLobb => marschner_lobb::sample(n, ty, range),
-            Phantom::Hydrogen => hydrogen::sample(n, ty, range),
-            Phantom::Sphere => sphere::sample(n, ty, range),
-            Phantom::Ramp => ramp::sample(n, ty, range),
+            Phantom::SheppLogan => shepp_logan::sample(n, ty, range, region),
+            Phantom::MarschnerLobb => marschner_lobb::sample(n, ty, range, region),
+            Phantom::Hydrogen => hydrogen::sample(n, ty, range, region),
+            Phantom::Sphere => sphere::sample(n, ty, range, region),
+            Phantom::Ramp => ramp::sample(n, ty, range, region),
         };
         Ok(Volume::new(geometry, data)?)
     }
@@ -276,15 +294,20 @@ fn axis(n: usize, half_width: f64) -> Vec<f64> {
     (0..n).map(|i| domain_coordinate(i, n, half_width)).collect()
 }
 
-/// Samples `value(i, j, k)` (a natural value) on the n³ grid as `ty`: natural values for
-/// `f32`, the natural `range` mapped onto the type's full range for the integer types.
+/// A box of voxels per axis (half-open).
+pub type Region = [std::ops::Range<usize>; 3];
+
+/// Samples `value(i, j, k)` (a natural value) on the voxels `region` of the n³ grid as
+/// `ty`: natural values for `f32`, the natural `range` mapped onto the type's full range for
+/// the integer types.
 fn sample(
     n: usize,
     ty: VoxelType,
     range: [f64; 2],
+    region: &Region,
     value: impl Fn(usize, usize, usize) -> f64 + Sync,
 ) -> VoxelData {
-    sample_rows(n, ty, range, |j, k, row| {
+    sample_rows(n, ty, range, region, |j, k, row| {
         for (i, v) in row.iter_mut().enumerate() {
             *v = value(i, j, k);
         }
@@ -298,13 +321,19 @@ fn sample_rows(
     n: usize,
     ty: VoxelType,
     range: [f64; 2],
+    region: &Region,
     row: impl Fn(usize, usize, &mut [f64]) + Sync,
 ) -> VoxelData {
+    let r = region;
     match ty {
-        VoxelType::F32 => VoxelData::F32(fill(n, &row, |v| v as f32).into()),
-        VoxelType::U8 => VoxelData::U8(fill(n, &row, quantiser(range, u8::MAX.into())).into()),
-        VoxelType::U16 => VoxelData::U16(fill(n, &row, quantiser(range, u16::MAX.into())).into()),
-        VoxelType::I16 => VoxelData::I16(fill(n, &row, quantiser(range, i16::MAX.into())).into()),
+        VoxelType::F32 => VoxelData::F32(fill(n, r, &row, |v| v as f32).into()),
+        VoxelType::U8 => VoxelData::U8(fill(n, r, &row, quantiser(range, u8::MAX.into())).into()),
+        VoxelType::U16 => {
+            VoxelData::U16(fill(n, r, &row, quantiser(range, u16::MAX.into())).into())
+        }
+        VoxelType::I16 => {
+            VoxelData::I16(fill(n, r, &row, quantiser(range, i16::MAX.into())).into())
+        }
     }
 }
 
@@ -315,19 +344,22 @@ fn quantiser<T: Voxel>([lo, hi]: [f64; 2], max: f64) -> impl Fn(f64) -> T + Sync
     move |v| T::from_f32(((v - lo) * scale).round().clamp(0.0, max) as f32)
 }
 
-/// Fills an n³ array (x fastest) row by row with `convert` of the natural values that `row`
-/// writes, one z slice per rayon task.
+/// Fills the voxels `region` of an n³ array (x fastest) row by row with `convert` of the
+/// natural values that `row` writes (whole rows of n), one z slice per rayon task.
 fn fill<T: Voxel>(
     n: usize,
+    region: &Region,
     row: &(impl Fn(usize, usize, &mut [f64]) + Sync),
     convert: impl Fn(f64) -> T + Sync,
 ) -> Vec<T> {
-    let mut out = vec![T::default(); n * n * n];
-    out.par_chunks_mut(n * n).enumerate().for_each(|(k, slice)| {
+    let [xs, ys, zs] = region.clone();
+    let slice = xs.len() * ys.len();
+    let mut out = vec![T::default(); slice * zs.len()];
+    out.par_chunks_mut(slice).zip(zs).for_each(|(slice, k)| {
         let mut values = vec![0.0; n];
-        for (j, voxels) in slice.chunks_exact_mut(n).enumerate() {
+        for (voxels, j) in slice.chunks_exact_mut(xs.len()).zip(ys.clone()) {
             row(j, k, &mut values);
-            for (voxel, &v) in voxels.iter_mut().zip(&values) {
+            for (voxel, &v) in voxels.iter_mut().zip(&values[xs.clone()]) {
                 *voxel = convert(v);
             }
         }
@@ -340,6 +372,21 @@ mod tests {
     use super::*;
 
     const TYPES: [VoxelType; 4] = [VoxelType::U8, VoxelType::U16, VoxelType::I16, VoxelType::F32];
+
+    /// A region of a phantom holds exactly those voxels of the whole one, placed there.
+    #[test]
+    fn a_region_is_the_same_voxels_of_the_whole_phantom() {
+        for phantom in Phantom::ALL {
+            for ty in [VoxelType::U8, VoxelType::F32] {
+                let whole = phantom.generate(17, ty).unwrap();
+                let region = [3..11, 0..17, 9..10];
+                let part = phantom.generate_region(17, ty, &region).unwrap();
+                assert_eq!(part, whole.region(&region).unwrap(), "{phantom} {ty}");
+            }
+        }
+        let err = Phantom::Ramp.generate_region(8, VoxelType::U8, &[0..9, 0..8, 0..8]);
+        assert!(err.is_err());
+    }
 
     #[test]
     fn every_phantom_generates_every_type() {
@@ -478,7 +525,9 @@ mod tests {
     #[test]
     fn parallel_fill_is_in_array_order() {
         let n = 5;
-        let data = sample(n, VoxelType::F32, [0.0, 1.0], |i, j, k| (i + 10 * j + 100 * k) as f64);
+        let all = [0..n, 0..n, 0..n];
+        let data =
+            sample(n, VoxelType::F32, [0.0, 1.0], &all, |i, j, k| (i + 10 * j + 100 * k) as f64);
         let VoxelData::F32(v) = data else { panic!("f32 asked for") };
         for k in 0..n {
             for j in 0..n {

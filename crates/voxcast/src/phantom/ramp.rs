@@ -4,12 +4,12 @@
 //! everywhere, which makes it the simplest check of sampling and of transfer functions. With
 //! n = 256 and `u8`, voxel i holds i.
 
-use super::sample as sample_grid;
+use super::{sample as sample_grid, Region};
 use crate::volume::{VoxelData, VoxelType};
 
-pub(super) fn sample(n: usize, ty: VoxelType, range: [f64; 2]) -> VoxelData {
+pub(super) fn sample(n: usize, ty: VoxelType, range: [f64; 2], region: &Region) -> VoxelData {
     let last = (n - 1) as f64;
-    sample_grid(n, ty, range, |i, _, _| i as f64 / last)
+    sample_grid(n, ty, range, region, |i, _, _| i as f64 / last)
 }
 
 #[cfg(test)]

@@ -22,7 +22,7 @@
 //! and the dark spot above them, and 0.3 to 0.6 in the small bright features; so the natural
 //! range is [0, 1].
 
-use super::{axis, sample_rows};
+use super::{axis, sample_rows, Region};
 use crate::volume::{VoxelData, VoxelType};
 
 /// One ellipsoid of the phantom: a uniform density added inside it.
@@ -151,10 +151,10 @@ impl Prepared {
     }
 }
 
-pub(super) fn sample(n: usize, ty: VoxelType, range: [f64; 2]) -> VoxelData {
+pub(super) fn sample(n: usize, ty: VoxelType, range: [f64; 2], region: &Region) -> VoxelData {
     let phantom = Prepared::new();
     let c = axis(n, 1.0);
-    sample_rows(n, ty, range, |j, k, out| phantom.row(&c, c[j], c[k], out))
+    sample_rows(n, ty, range, region, |j, k, out| phantom.row(&c, c[j], c[k], out))
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 //! natural range is [0, (n − 1)/2·√3] ([`sphere_max_distance`]): 0 at the centre (a voxel only
 //! for odd n), the maximum at the eight corners.
 
-use super::sample as sample_grid;
+use super::{sample as sample_grid, Region};
 use crate::volume::{VoxelData, VoxelType};
 
 /// The centre of an n³ grid in voxel coordinates: ((n − 1)/2, (n − 1)/2, (n − 1)/2).
@@ -18,10 +18,10 @@ pub fn sphere_max_distance(n: usize) -> f64 {
     (n as f64 - 1.0) / 2.0 * 3f64.sqrt()
 }
 
-pub(super) fn sample(n: usize, ty: VoxelType, range: [f64; 2]) -> VoxelData {
+pub(super) fn sample(n: usize, ty: VoxelType, range: [f64; 2], region: &Region) -> VoxelData {
     let c = sphere_center(n)[0];
     let d: Vec<f64> = (0..n).map(|i| i as f64 - c).collect();
-    sample_grid(n, ty, range, |i, j, k| (d[i] * d[i] + d[j] * d[j] + d[k] * d[k]).sqrt())
+    sample_grid(n, ty, range, region, |i, j, k| (d[i] * d[i] + d[j] * d[j] + d[k] * d[k]).sqrt())
 }
 
 #[cfg(test)]

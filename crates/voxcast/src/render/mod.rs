@@ -14,6 +14,7 @@ pub mod capability;
 pub mod clip;
 mod context;
 mod dda;
+pub mod distributed;
 pub mod fourier;
 mod integrate;
 pub mod iso;

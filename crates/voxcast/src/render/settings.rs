@@ -179,6 +179,9 @@ pub enum Limitation {
     /// whole volume's gradients).
     #[error("2D transfer functions need the whole volume in memory")]
     TwoDOutOfCore,
+    /// A mode whose parts do not composite pairwise, split among processes.
+    #[error("{0} is not composited across processes (its parts fold only in order from the front): render it in one process")]
+    NotComposited(&'static str),
 }
 
 /// A request the renderer refuses.

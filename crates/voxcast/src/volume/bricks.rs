@@ -79,7 +79,7 @@ impl BrickGrid {
             let hi = if index[a] + 1 == self.counts[a] { last } else { lo + self.size };
             lo..hi
         });
-        Brick { index, counts: self.counts, owned }
+        Brick { index, last: self.dims.map(|n| n - 1), owned }
     }
 
     /// Every brick, x fastest.
@@ -99,27 +99,36 @@ impl BrickGrid {
     }
 }
 
-/// One brick: its place in the grid and the positions it owns.
+/// One brick: its place in the grid and the positions it owns. A brick of a
+/// [`BrickGrid`] has its index per axis; a box of another split (a kd-tree's leaf,
+/// [`Brick::of_box`]) has `[its number, 0, 0]`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Brick {
-    /// Its index per axis.
+    /// Its index per axis (a box of a kd-tree: `[its number, 0, 0]`).
     pub index: [usize; 3],
-    /// Bricks per axis in its grid.
-    pub counts: [usize; 3],
+    /// The grid's last voxel per axis (dims − 1).
+    pub last: [usize; 3],
     /// Per axis, the cells `lo .. hi` it owns: positions `lo ≤ x < hi`, and `x = hi` too
     /// for the last brick of the axis.
     pub owned: [Range<usize>; 3],
 }
 
 impl Brick {
-    /// True when this is the first brick along `axis`.
-    pub fn is_first(&self, axis: usize) -> bool {
-        self.index[axis] == 0
+    /// The box `owned` (cells per axis, inside a grid of `dims` voxels) as brick number
+    /// `number` of a split that is not a brick grid.
+    pub fn of_box(number: usize, owned: [Range<usize>; 3], dims: [usize; 3]) -> Brick {
+        Brick { index: [number, 0, 0], last: dims.map(|n| n.saturating_sub(1)), owned }
     }
 
-    /// True when this is the last brick along `axis`.
+    /// True when this is the first brick along `axis` (it owns what lies below 0).
+    pub fn is_first(&self, axis: usize) -> bool {
+        self.owned[axis].start == 0
+    }
+
+    /// True when this is the last brick along `axis` (it owns the grid's upper face and
+    /// what lies beyond it).
     pub fn is_last(&self, axis: usize) -> bool {
-        self.index[axis] + 1 == self.counts[axis]
+        self.owned[axis].end >= self.last[axis]
     }
 
     /// True when the brick owns voxel-space position `p` (f32, as the samples are taken).

@@ -127,12 +127,7 @@ pub fn render_source(
         });
     }
     let grid = BrickGrid::new(geometry.dims(), bricking.size)?;
-    // The tables' context: one voxel of the data's type on the grid's spacing and
-    // direction, with the whole volume's value range.
-    let stand_in = Geometry::with_spacing([1, 1, 1], geometry.spacing())
-        .and_then(|g| g.with_direction(geometry.direction()))
-        .map(|g| Volume::from_fn(g, source.voxel_type(), |_, _, _| range.min as f32))
-        .map_err(|e| RenderError::BrickVoxels { index: [0; 3], why: e.to_string() })?;
+    let stand_in = stand_in(geometry, source.voxel_type(), &range)?;
     let context =
         FrameContext::new(&stand_in, camera, transfer, settings, cancel).with_value_range(range);
     let plan = Plan { context: &context, grid: geometry, bricks: &grid, tint: bricking.tint };
@@ -150,6 +145,20 @@ pub fn render_source(
         },
         progress,
     )
+}
+
+/// The tables' context of a frame whose voxels are elsewhere: one voxel of the data's type
+/// on the grid's spacing and direction (the frame context is then given the whole volume's
+/// value range).
+pub(crate) fn stand_in(
+    geometry: &Geometry,
+    voxel_type: VoxelType,
+    range: &ValueRange,
+) -> Result<Volume, RenderError> {
+    Geometry::with_spacing([1, 1, 1], geometry.spacing())
+        .and_then(|g| g.with_direction(geometry.direction()))
+        .map(|g| Volume::from_fn(g, voxel_type, |_, _, _| range.min as f32))
+        .map_err(|e| RenderError::BrickVoxels { index: [0; 3], why: e.to_string() })
 }
 
 /// One brick-by-brick frame: the tables' context, the whole grid, its bricks.
@@ -189,18 +198,8 @@ impl Plan<'_> {
         let frame = self.context;
         let camera = frame.camera;
         let (width, height) = (camera.width(), camera.height());
-        let ghost = ghost_layers(frame.settings, frame.transfer);
-        let settings = {
-            let mut s = frame.settings.clone();
-            s.background = Background::Transparent;
-            s
-        };
+        let settings = transparent(frame.settings);
         let tables = frame.tables(frame.step);
-        let (before, after) = match &settings.mode {
-            Mode::Lmip { .. } => (1, 0),
-            Mode::Iso(_) => (0, 1),
-            _ => (0, 0),
-        };
         let threshold = frame.settings.early_ray_termination;
         let mut image = Accumulator::new(&frame.settings.mode, width * height);
         let mut stats = RenderStats::default();
@@ -220,18 +219,10 @@ impl Plan<'_> {
                 break;
             }
             let voxels = load(&brick)?;
-            let held = brick.held(ghost, self.bricks.dims());
-            let offset =
-                Vec3::new(held[0].start as f32, held[1].start as f32, held[2].start as f32);
             let tint_rgb = self.tint.then(|| brick_colour(&brick));
-            let window =
-                Window { grid: self.grid, brick, offset, before, after, pixels, width, opaque };
-            // The one brick of a grid that holds all of it is the whole volume: its frame,
-            // partial, with every fast path of the whole volume.
-            let whole = self.bricks.len() == 1 && voxels.dims() == self.bricks.dims();
-            let window = (!whole).then_some(window);
-            let (parts, n) =
-                raycast::render_window(frame, &settings, &tables, &voxels, window.as_ref())?;
+            let one = self.bricks.len() == 1;
+            let shot = Shot { grid: self.grid, brick, pixels, opaque, one };
+            let (parts, n) = render_brick(frame, &settings, &tables, &voxels, shot)?;
             stats.merge(&n);
             image.add(&parts, width, pixels, tint_rgb);
         }
@@ -239,6 +230,57 @@ impl Plan<'_> {
         let pixels = image.finish(frame, &tables.lut);
         Ok((Image::from_associated(width, height, pixels), stats))
     }
+}
+
+/// The frame's settings with a transparent background: how bricks render their partials.
+pub(crate) fn transparent(settings: &RenderSettings) -> RenderSettings {
+    let mut s = settings.clone();
+    s.background = Background::Transparent;
+    s
+}
+
+/// One brick of a frame to render: the whole grid, the brick, the pixels its rays may
+/// meet, the pixels already opaque in front, and whether it is the only brick of its split.
+pub(crate) struct Shot<'a> {
+    pub grid: &'a Geometry,
+    pub brick: Brick,
+    pub pixels: [usize; 4],
+    pub opaque: Vec<bool>,
+    pub one: bool,
+}
+
+/// Renders one brick's partial image (every pixel of the frame; those outside
+/// `shot.pixels` or opaque untouched) from `voxels`, the voxels it holds with its ghosts.
+pub(crate) fn render_brick(
+    frame: &FrameContext<'_>,
+    settings: &RenderSettings,
+    tables: &super::FrameTables,
+    voxels: &Volume,
+    shot: Shot<'_>,
+) -> Result<(Vec<Vec4>, RenderStats), RenderError> {
+    let ghost = ghost_layers(frame.settings, frame.transfer);
+    let (before, after) = match &settings.mode {
+        Mode::Lmip { .. } => (1, 0),
+        Mode::Iso(_) => (0, 1),
+        _ => (0, 0),
+    };
+    let held = shot.brick.held(ghost, shot.grid.dims());
+    let offset = Vec3::new(held[0].start as f32, held[1].start as f32, held[2].start as f32);
+    // The one brick of a split that holds all of the grid is the whole volume: its frame,
+    // partial, with every fast path of the whole volume.
+    let whole = shot.one && voxels.dims() == shot.grid.dims();
+    let window = Window {
+        grid: shot.grid,
+        brick: shot.brick,
+        offset,
+        before,
+        after,
+        pixels: shot.pixels,
+        width: frame.camera.width(),
+        opaque: shot.opaque,
+    };
+    let window = (!whole).then_some(window);
+    raycast::render_window(frame, settings, tables, voxels, window.as_ref())
 }
 
 /// The ghost layers a brick needs around its cells: one for the filter (the corners of its
@@ -280,9 +322,20 @@ pub fn visibility_order(grid: &BrickGrid, camera: &Camera, geometry: &Geometry) 
     bricks
 }
 
+/// The composite `pixels` of `kind` over the frame's background, as the brick path ends a
+/// frame: associated RGBA.
+pub(crate) fn finish_composite(
+    frame: &FrameContext<'_>,
+    kind: Partial,
+    pixels: Vec<Vec4>,
+) -> Vec<Vec4> {
+    let tables = frame.tables(frame.step);
+    Accumulator::of_pixels(kind, pixels).finish(frame, &tables.lut)
+}
+
 /// The pixels whose rays may meet `brick`'s owned box: the box of its corners' images, two
 /// pixels wider, or the whole image where a corner is at or behind a perspective eye.
-fn footprint(brick: &Brick, camera: &Camera, geometry: &Geometry) -> [usize; 4] {
+pub(crate) fn footprint(brick: &Brick, camera: &Camera, geometry: &Geometry) -> [usize; 4] {
     let (w, h) = (camera.width(), camera.height());
     let projector = camera.projector();
     let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
@@ -314,6 +367,70 @@ pub fn brick_colour(brick: &Brick) -> Vec3 {
     Vec3::new(level(i + 2 * j), level(j + 2 * k), level(k + 2 * i))
 }
 
+/// What a pixel of a partial image holds, and how two of them (nearer and farther along the
+/// ray) combine into the pixel of both: associatively, so that partials can be combined in
+/// any grouping that keeps their visibility order (sort-last compositing).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Partial {
+    /// Associated RGBA, "over" (DVR and isosurfaces).
+    Over,
+    /// The largest value in `x`, NaN for none (MIP).
+    Max,
+    /// The smallest value in `x`, NaN for none (MinIP).
+    Min,
+    /// The sum in `x` + `y` (high and low parts) and the count in `z` (average).
+    Mean,
+}
+
+impl Partial {
+    /// The partial of `mode`; `None` for the modes whose partials do not combine pairwise
+    /// (LMIP, whose bricks fold in order from the front; slices).
+    pub fn of(mode: &Mode) -> Option<Partial> {
+        match mode {
+            Mode::Mip => Some(Partial::Max),
+            Mode::Minip => Some(Partial::Min),
+            Mode::Average => Some(Partial::Mean),
+            Mode::Dvr(_) | Mode::Iso(_) => Some(Partial::Over),
+            _ => None,
+        }
+    }
+
+    /// A pixel no sample reached.
+    pub fn empty(self) -> Vec4 {
+        match self {
+            Partial::Max | Partial::Min => Vec4::splat(f32::NAN),
+            Partial::Over | Partial::Mean => Vec4::ZERO,
+        }
+    }
+
+    /// The pixel of `near` and then `far` along the ray.
+    #[inline]
+    pub fn combine(self, near: Vec4, far: Vec4) -> Vec4 {
+        match self {
+            Partial::Over => near + (1.0 - near.w) * far,
+            Partial::Max | Partial::Min => {
+                let (a, v) = (near.x, far.x);
+                let x = if a.is_nan() {
+                    v
+                } else if v.is_nan() {
+                    a
+                } else if self == Partial::Max {
+                    a.max(v)
+                } else {
+                    a.min(v)
+                };
+                Vec4::splat(x)
+            }
+            Partial::Mean => {
+                // Kept as two f32 sums per pixel would lose digits: add in f64.
+                let sum: f64 = [near, far].iter().map(|q| q.x as f64 + q.y as f64).sum();
+                let high = sum as f32;
+                Vec4::new(high, (sum - high as f64) as f32, near.z + far.z, 0.0)
+            }
+        }
+    }
+}
+
 /// The composite of the partial images so far, per pixel.
 enum Accumulator {
     /// DVR and isosurfaces: associated RGBA, "over" front to back.
@@ -339,6 +456,17 @@ impl Accumulator {
         }
     }
 
+    /// The composite `pixels` of `kind` (a sort-last frame's, combined elsewhere).
+    fn of_pixels(kind: Partial, pixels: Vec<Vec4>) -> Self {
+        match kind {
+            Partial::Over => Accumulator::Over(pixels),
+            Partial::Max | Partial::Min => {
+                Accumulator::Extreme(pixels.iter().map(|p| p.x).collect(), kind == Partial::Max)
+            }
+            Partial::Mean => Accumulator::Mean(pixels),
+        }
+    }
+
     /// Adds the partial image of the next brick (behind those before), its pixels inside
     /// `pixels` (`[x0, y0, x1, y1)`); `tint` recolours it.
     fn add(&mut self, parts: &[Vec4], width: usize, pixels: [usize; 4], tint: Option<Vec3>) {
@@ -353,28 +481,13 @@ impl Accumulator {
                             Some(rgb) => (rgb * p.w).extend(p.w),
                             None => p,
                         };
-                        let a = acc[i];
-                        acc[i] = a + (1.0 - a.w) * p;
+                        acc[i] = Partial::Over.combine(acc[i], p);
                     }
                     Accumulator::Extreme(acc, max) => {
-                        let (a, v) = (acc[i], p.x);
-                        acc[i] = if a.is_nan() {
-                            v
-                        } else if v.is_nan() {
-                            a
-                        } else if *max {
-                            a.max(v)
-                        } else {
-                            a.min(v)
-                        };
+                        let kind = if *max { Partial::Max } else { Partial::Min };
+                        acc[i] = kind.combine(Vec4::splat(acc[i]), p).x;
                     }
-                    Accumulator::Mean(acc) => {
-                        // Kept as two f32 sums per pixel would lose digits: add in f64.
-                        let parts = [acc[i], p];
-                        let sum: f64 = parts.iter().map(|q| q.x as f64 + q.y as f64).sum();
-                        let high = sum as f32;
-                        acc[i] = Vec4::new(high, (sum - high as f64) as f32, acc[i].z + p.z, 0.0);
-                    }
+                    Accumulator::Mean(acc) => acc[i] = Partial::Mean.combine(acc[i], p),
                     Accumulator::Local(acc) => acc[i].add(p),
                 }
             }
