@@ -47,7 +47,7 @@ pub struct Prepared {
 pub struct Timing {
     /// Rendering its partial, ms.
     pub render_ms: f64,
-    /// Its part of the compositing (waiting included), ms.
+    /// Its part of the compositing, from when every rank has its partial, ms.
     pub composite_ms: f64,
     /// Bytes it sent while compositing.
     pub bytes_sent: u64,
@@ -154,6 +154,9 @@ pub fn frame(
     };
     let (partial, stats) = agree(world, rendered)?;
     let render_ms = start.elapsed().as_secs_f64() * 1e3;
+    // The compositing timed from when every rank has its partial: its own cost, not the
+    // wait for the slowest renderer.
+    world.barrier();
     let start = Instant::now();
     let mut link = MpiLink::new(world);
     let view = Viewpoint::of(&r.camera, g);
