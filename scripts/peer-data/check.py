@@ -54,9 +54,7 @@ OUTCOMES = ["files", "exact", "lossy", "refused", "not compared", "known", "wron
 # Files whose difference from the reference is known and filed (issue 17), with the cause:
 # listed as "known" and not failing, until they read right (then "fixed" fails, so that the
 # entry is removed).
-KNOWN_WRONG = {
-    "data_store/data/mlut_18.dcm": "its Modality LUT Sequence is not applied (voxcast warns)",
-}
+KNOWN_WRONG = {}
 
 
 def ours(binary, path, work):

@@ -94,25 +94,68 @@ fn values_stored_as_un_are_read_by_their_dictionary_vr() {
     assert_eq!(opened.volume.data().value_f32(3), 595.0);
 }
 
-/// A Modality LUT Sequence is not applied, and a warning says so.
-#[test]
-fn a_modality_lut_sequence_is_named_in_a_warning() {
-    let dir = scratch("dicom-modality-lut");
-    let mut obj = mr_slice(16);
+/// A Modality LUT Sequence (0028,3000) with `descriptor` and `data` (VR US).
+fn put_modality_lut(obj: &mut dicom_object::InMemDicomObject, descriptor: [u16; 3], data: &[u16]) {
     let mut lut = dicom_object::InMemDicomObject::new_empty();
     lut.put(DataElement::new(
         tags::LUT_DESCRIPTOR,
         VR::US,
-        PrimitiveValue::U16(vec![2u16, 0, 16].into()),
+        PrimitiveValue::U16(descriptor.to_vec().into()),
     ));
+    lut.put(DataElement::new(tags::LUT_DATA, VR::US, PrimitiveValue::U16(data.to_vec().into())));
     obj.put(DataElement::new(
         tags::MODALITY_LUT_SEQUENCE,
         VR::SQ,
         dicom_core::value::DataSetSequence::from(vec![lut]),
     ));
+}
+
+/// A Modality LUT Sequence is applied as PS3.3 C.11.1 says (pydicom-data's `mlut_18.dcm`):
+/// values below the first mapped one take the first entry, values past the last the last;
+/// a Rescale Slope beside it is not applied (with a warning); the voxel type is the smallest
+/// that holds the output.
+#[test]
+fn a_modality_lut_sequence_maps_the_stored_values() {
+    let dir = scratch("dicom-modality-lut");
+    // Pixels are 0, 100, …, 1500: 200 is the first mapped value.
+    let mut obj = mr_slice(16);
+    // 301 entries from 200 on, entry i being 200·i.
+    let data: Vec<u16> = (0..301).map(|i| 200 * i).collect();
+    put_modality_lut(&mut obj, [301, 200, 16], &data);
+    strings(&mut obj, tags::RESCALE_SLOPE, VR::DS, &["2"]);
+    strings(&mut obj, tags::RESCALE_INTERCEPT, VR::DS, &["0"]);
     put_u16_pixels(&mut obj, 1);
     let opened = read(&write(obj, &dir.join("lut.dcm"), EXPLICIT)).unwrap();
-    assert!(opened.warnings.iter().any(|w| w.contains("Modality LUT")), "{:?}", opened.warnings);
+    let VoxelData::U16(v) = opened.volume.data() else {
+        panic!("{:?}", opened.volume.data().voxel_type())
+    };
+    assert_eq!(v[..7], [0, 0, 0, 20000, 40000, 60000, 60000]);
+    assert!(
+        opened.warnings.iter().any(|w| w.contains("the LUT is applied")),
+        "{:?}",
+        opened.warnings
+    );
+    assert!(!opened.warnings.iter().any(|w| w.contains("not applied")), "{:?}", opened.warnings);
+
+    // 8 bits per entry, and a first mapped value that is negative for signed pixels
+    // (65535 read as −1): pixel 0 is entry 1, every later one the last entry.
+    let mut obj = mr_slice(16);
+    obj.put(DataElement::new(tags::PIXEL_REPRESENTATION, VR::US, PrimitiveValue::from(1u16)));
+    put_modality_lut(&mut obj, [3, 65535, 8], &[10, 20, 0x1FF]);
+    put_u16_pixels(&mut obj, 1);
+    let opened = read(&write(obj, &dir.join("lut8.dcm"), EXPLICIT)).unwrap();
+    let VoxelData::U8(v) = opened.volume.data() else {
+        panic!("{:?}", opened.volume.data().voxel_type())
+    };
+    assert_eq!(v[..3], [20, 255, 255]);
+    assert!(opened.warnings.is_empty(), "{:?}", opened.warnings);
+
+    // LUT Data shorter than the descriptor says: refused, naming it.
+    let mut obj = mr_slice(16);
+    put_modality_lut(&mut obj, [0, 0, 16], &[1, 2, 3]);
+    put_u16_pixels(&mut obj, 1);
+    let err = read(&write(obj, &dir.join("short.dcm"), EXPLICIT)).unwrap_err().to_string();
+    assert!(err.contains("LUT Data holds 3 entries, the LUT Descriptor says 65536"), "{err}");
 }
 
 /// A study folder (series in subfolders) is not a volume: the error names the subfolders.

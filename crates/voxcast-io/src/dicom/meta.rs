@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use std::borrow::Cow;
+use std::sync::Arc;
 
 use dicom_core::dictionary::{DataDictionary, DataDictionaryEntry, VirtualVr};
 use dicom_core::{DataElement, PrimitiveValue, VR};
@@ -67,8 +68,92 @@ pub(crate) struct FileMeta {
     pub slice_step: Option<f64>,
     /// True when the frames carry their own positions (enhanced multi-frame objects).
     pub per_frame_positions: bool,
-    /// True when a Modality LUT Sequence (0028,3000) is given (not applied).
-    pub modality_lut: bool,
+    /// The Modality LUT Sequence's table (0028,3000), applied instead of any rescale.
+    pub modality_lut: Option<Arc<ModalityLut>>,
+    /// True when Rescale Slope or Intercept is given beside a Modality LUT Sequence (the
+    /// standard makes them mutually exclusive; the LUT is applied).
+    pub lut_and_rescale: bool,
+}
+
+/// A Modality LUT (PS3.3 C.11.1): stored values `first`, `first + 1`, … map to `entries`;
+/// values below `first` take the first entry, values past the last mapped one the last.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ModalityLut {
+    /// The first stored value mapped (LUT Descriptor value 2).
+    pub first: i64,
+    /// The output values (LUT Data, LUT Descriptor value 1 of them; never empty).
+    pub entries: Vec<i32>,
+}
+
+impl ModalityLut {
+    /// The output value of the stored value `v`.
+    pub fn apply(&self, v: f64) -> f64 {
+        let last = self.entries.len() as i64 - 1;
+        let i = (v as i64).saturating_sub(self.first).clamp(0, last);
+        self.entries[i as usize] as f64
+    }
+}
+
+/// The Modality LUT Sequence's first item (PS3.3 C.11.1.1.1), or None when absent.
+///
+/// LUT Descriptor: the number of entries (0 means 65536), the first stored value mapped (SS
+/// when the pixel representation is signed, else US, whatever VR the file gives it), and the
+/// bits per entry (1 to 16). LUT Data: one entry per 16-bit word (US or OW, masked to the
+/// bits per entry; SS kept signed).
+fn modality_lut(
+    path: &Path,
+    obj: &InMemDicomObject,
+    signed: bool,
+) -> Result<Option<ModalityLut>, IoError> {
+    let Some(lut) = item(obj, tags::MODALITY_LUT_SEQUENCE) else { return Ok(None) };
+    let field = "ModalityLUTSequence";
+    let descriptor = lut
+        .element_opt(tags::LUT_DESCRIPTOR)
+        .ok()
+        .flatten()
+        .and_then(|e| e.to_multi_int::<i64>().ok())
+        .filter(|d| d.len() == 3)
+        .ok_or_else(|| IoError::header(path, field, "has no LUT Descriptor of 3 numbers"))?;
+    let count = match descriptor[0] & 0xFFFF {
+        0 => 65536,
+        n => n as usize,
+    };
+    let word = (descriptor[1] & 0xFFFF) as u16;
+    let first = if signed { word as i16 as i64 } else { word as i64 };
+    let bits = descriptor[2];
+    if !(1..=16).contains(&bits) {
+        return Err(IoError::header(
+            path,
+            field,
+            format!("LUT Descriptor gives {bits} bits per entry (8 or 16 expected)"),
+        ));
+    }
+    let mask = ((1u32 << bits) - 1) as i32;
+    let data = lut.element_opt(tags::LUT_DATA).ok().flatten();
+    let entries: Vec<i32> = match data.and_then(|e| e.value().primitive()) {
+        Some(PrimitiveValue::U16(v)) => v.iter().map(|&w| w as i32 & mask).collect(),
+        Some(PrimitiveValue::I16(v)) => v.iter().map(|&w| w as i32).collect(),
+        Some(PrimitiveValue::U8(b)) => {
+            b.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]]) as i32 & mask).collect()
+        }
+        Some(other) => other
+            .to_multi_int::<i64>()
+            .map_err(|e| IoError::header(path, field, format!("LUT Data: {e}")))?
+            .into_iter()
+            .map(|w| (w & 0xFFFF) as i32 & mask)
+            .collect(),
+        None => return Err(IoError::header(path, field, "has no LUT Data")),
+    };
+    if entries.len() < count {
+        return Err(IoError::header(
+            path,
+            field,
+            format!("LUT Data holds {} entries, the LUT Descriptor says {count}", entries.len()),
+        ));
+    }
+    let mut entries = entries;
+    entries.truncate(count);
+    Ok(Some(ModalityLut { first, entries }))
 }
 
 /// `tag` of `obj`, its value re-read by the VR the standard dictionary gives where the file
@@ -283,8 +368,14 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
             .or(float(&obj, tags::SLICE_THICKNESS))
             .filter(|s| s.is_finite() && *s > 0.0),
         per_frame_positions: false,
-        modality_lut: obj.element_opt(tags::MODALITY_LUT_SEQUENCE).ok().flatten().is_some(),
+        modality_lut: None,
+        lut_and_rescale: false,
     };
+    let mut meta = meta;
+    meta.modality_lut = modality_lut(path, &obj, meta.signed)?.map(Arc::new);
+    meta.lut_and_rescale = meta.modality_lut.is_some()
+        && (element(&obj, tags::RESCALE_SLOPE).is_some()
+            || element(&obj, tags::RESCALE_INTERCEPT).is_some());
     let instance =
         element(&obj, tags::INSTANCE_NUMBER).and_then(|e| e.to_int::<i64>().ok()).unwrap_or(0);
     let rescale = |o: &InMemDicomObject| -> (f64, f64) {
@@ -348,7 +439,6 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
                     instance: instance.saturating_mul(1 << 20).saturating_add(f as i64),
                 });
             }
-            let mut meta = meta;
             meta.per_frame_positions = slices.iter().all(|s| s.position.is_some());
             if meta.slice_step.is_none() {
                 meta.slice_step = grouped(
@@ -390,7 +480,6 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
                     instance: instance.saturating_mul(1 << 20).saturating_add(f as i64),
                 });
             }
-            let mut meta = meta;
             let offsets = floats(&obj, tags::GRID_FRAME_OFFSET_VECTOR).filter(|o| {
                 frames > 1 && o.len() == frames as usize && o.iter().all(|v| v.is_finite())
             });

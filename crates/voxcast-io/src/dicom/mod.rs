@@ -28,6 +28,11 @@
 //!   integral results take the smallest native integer type that holds them (so CT in
 //!   Hounsfield units is i16), others f32 (see [`crate::nifti`]'s rescale rule). Without a
 //!   rescale the stored type is kept (u16, i16, u8) or converted by [`crate::scalar`]'s rule.
+//! - Modality LUT Sequence (PS3.3 C.11.1): applied instead of any rescale (the two are
+//!   mutually exclusive; given both, the LUT wins, with a warning). LUT Descriptor: entries
+//!   (0 means 65536), first stored value mapped (signed when the pixels are), bits per entry;
+//!   values below the first mapped one take the first entry, past the last the last. The
+//!   output takes the smallest of u8, i16, u16 and f32 that holds its values.
 //! - Multi-frame objects: enhanced ones take each frame's position, orientation, pixel
 //!   spacing and rescale from the Per-frame (else Shared) Functional Groups; a plain
 //!   multi-frame object stacks its frames along the normal by Spacing Between Slices (else

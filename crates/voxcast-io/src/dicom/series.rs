@@ -170,8 +170,11 @@ pub fn read_dicom_series(
     let mut warnings = Vec::new();
     let (geometry, order_warnings) = order_and_geometry(&at, first, &mut slices)?;
     warnings.extend(order_warnings);
-    if first.modality_lut {
-        warnings.push("a Modality LUT Sequence is given but not applied: the stored values (with any Rescale Slope/Intercept) are read".into());
+    if let Some(m) = slices.iter().map(|s| &metas[s.file]).find(|m| m.lut_and_rescale) {
+        warnings.push(format!(
+            "{}: both a Modality LUT Sequence and Rescale Slope/Intercept (mutually exclusive, PS3.3 C.11.1): the LUT is applied",
+            m.path.display()
+        ));
     }
     if first.photometric == "MONOCHROME1" {
         warnings.push("MONOCHROME1: the values are kept as stored (higher values display darker in DICOM viewers)".into());
@@ -513,10 +516,26 @@ fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<V
         push_masked(&mut bytes, frame, container, shift, bits, first.signed);
     }
     drop(cached);
+    if slices.iter().any(|s| metas[s.file].modality_lut.is_some()) {
+        // A Modality LUT (PS3.3 C.11.1) instead of the rescale, per file.
+        return Ok(from_real(|| {
+            bytes.chunks_exact(frame_len).zip(slices).flat_map(move |(chunk, s)| {
+                let lut = metas[s.file].modality_lut.as_deref();
+                let (slope, inter) = s.rescale;
+                let rescaled = !identity_rescale(&s.rescale);
+                chunk.chunks_exact(container).map(move |c| {
+                    let v = sample(c, ty);
+                    match lut {
+                        Some(lut) => lut.apply(v),
+                        None if rescaled => v * slope + inter,
+                        None => v,
+                    }
+                })
+            })
+        }));
+    }
     let rescales: Vec<(f64, f64)> = slices.iter().map(|s| s.rescale).collect();
-    let identity =
-        |r: &(f64, f64)| *r == (1.0, 0.0) || r.0 == 0.0 || !r.0.is_finite() || !r.1.is_finite();
-    if rescales.iter().all(identity) {
+    if rescales.iter().all(identity_rescale) {
         return Ok(decode_scalars(&bytes, ty, Endian::Little));
     }
     if rescales.iter().all(|r| *r == rescales[0]) {
@@ -530,6 +549,11 @@ fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<V
             chunk.chunks_exact(container).map(move |c| sample(c, ty) * slope + inter)
         })
     }))
+}
+
+/// True when a Rescale Slope/Intercept leaves the values as stored (or is unusable).
+fn identity_rescale(r: &(f64, f64)) -> bool {
+    *r == (1.0, 0.0) || r.0 == 0.0 || !r.0.is_finite() || !r.1.is_finite()
 }
 
 /// A little-endian sample of `ty` as f64.
