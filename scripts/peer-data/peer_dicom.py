@@ -56,15 +56,6 @@ def reference(path):
         arr = arr[None]
     voxels = np.transpose(arr, (2, 1, 0))
     ps = [float(v) for v in ds.get("PixelSpacing") or functional(ds, "PixelMeasuresSequence", "PixelSpacing") or [1, 1]]
-    iop = ds.get("ImageOrientationPatient") or functional(
-        ds, "PlaneOrientationSequence", "ImageOrientationPatient"
-    )
-    # Direction cosines as the file gives them: rounded ones are not quite unit vectors, and
-    # an axis is then PixelSpacing times that length (voxcast keeps them as given).
-    lengths = [1.0, 1.0]
-    if iop is not None and len(iop) == 6:
-        cosines = np.array([float(v) for v in iop])
-        lengths = [float(np.linalg.norm(cosines[:3])), float(np.linalg.norm(cosines[3:]))]
     if not all(v > 0 for v in ps):
         ps = [1.0, 1.0]
     ipp = ds.get("ImagePositionPatient")
@@ -84,11 +75,9 @@ def reference(path):
         if space is not None:
             axes, origin = to_space(axes, origin, space, "left-posterior-superior")
         spacing = np.linalg.norm(axes, axis=1)
-        given = [ps[1] * lengths[0], ps[0] * lengths[1]]
-        if not (
-            np.allclose(spacing[:2], [ps[1], ps[0]], rtol=1e-6)
-            or np.allclose(spacing[:2], given, rtol=1e-6)
-        ):
+        # Axes as long as PixelSpacing says: rounded direction cosines (not quite unit
+        # vectors) are made orthonormal, as ITK does.
+        if not np.allclose(spacing[:2], [ps[1], ps[0]], rtol=1e-6):
             return f"spacing {spacing[:2]} vs PixelSpacing {ps}"
         if ipp is not None and not np.allclose(origin, ipp, atol=1e-4):
             return f"origin {origin} vs ImagePositionPatient {ipp}"

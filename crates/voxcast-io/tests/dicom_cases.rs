@@ -158,6 +158,36 @@ fn a_modality_lut_sequence_maps_the_stored_values() {
     assert!(err.contains("LUT Data holds 3 entries, the LUT Descriptor says 65536"), "{err}");
 }
 
+/// Rounded direction cosines (pydicom's `J2K_pixelrep_mismatch.dcm`: 0.9272\\−0.3746, of
+/// length 1.0000125) are made unit vectors, so that an axis is as long as the Pixel Spacing
+/// says (0.5, not 0.50000625).
+#[test]
+fn rounded_direction_cosines_become_unit_vectors() {
+    let dir = scratch("dicom-cosines");
+    let mut obj = mr_slice(16);
+    strings(
+        &mut obj,
+        tags::IMAGE_ORIENTATION_PATIENT,
+        VR::DS,
+        &["1", "0", "0", "0", "0.9272", "-0.3746"],
+    );
+    put_u16_pixels(&mut obj, 1);
+    let opened = read(&write(obj, &dir.join("oblique.dcm"), EXPLICIT)).unwrap();
+    let d = opened.volume.geometry().direction();
+    for axis in 0..3 {
+        let length = (0..3).map(|i| d[i][axis] * d[i][axis]).sum::<f64>().sqrt();
+        assert!((length - 1.0).abs() < 1e-12, "axis {axis}: {length} ({d:?})");
+    }
+    assert!(opened.warnings.is_empty(), "{:?}", opened.warnings);
+
+    // Row and column cosines 84° apart are refused, naming the attribute.
+    let mut obj = mr_slice(16);
+    strings(&mut obj, tags::IMAGE_ORIENTATION_PATIENT, VR::DS, &["1", "0", "0", "0.1", "1", "0"]);
+    put_u16_pixels(&mut obj, 1);
+    let err = read(&write(obj, &dir.join("skew.dcm"), EXPLICIT)).unwrap_err().to_string();
+    assert!(err.contains("ImageOrientationPatient") && err.contains("not perpendicular"), "{err}");
+}
+
 /// A study folder (series in subfolders) is not a volume: the error names the subfolders.
 #[test]
 fn a_folder_of_series_folders_names_them() {

@@ -509,8 +509,24 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
     }
 }
 
-/// The slice normal: row cosines × column cosines.
+/// The slice normal: row cosines × column cosines, scaled to unit length (the cosines of a
+/// file are rounded, so their cross product is not quite a unit vector).
 pub(crate) fn cross(o: &[f64; 6]) -> [f64; 3] {
     let (r, c) = ([o[0], o[1], o[2]], [o[3], o[4], o[5]]);
-    [r[1] * c[2] - r[2] * c[1], r[2] * c[0] - r[0] * c[2], r[0] * c[1] - r[1] * c[0]]
+    unit(cross3(r, c))
+}
+
+/// `a` × `b`.
+pub(crate) fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// `v` scaled to unit length (`v` itself when it is zero).
+pub(crate) fn unit(v: [f64; 3]) -> [f64; 3] {
+    let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if n > 0.0 {
+        v.map(|x| x / n)
+    } else {
+        v
+    }
 }

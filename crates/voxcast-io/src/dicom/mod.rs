@@ -14,8 +14,9 @@
 //! - Geometry, in **LPS** (DICOM's patient space; [`crate::Opened::space`] is
 //!   [`AnatomicalSpace::Lps`]): spacing x = Pixel Spacing\[1\] (between columns), y = Pixel
 //!   Spacing\[0\] (between rows), z = the mean step between the sorted positions; direction
-//!   columns = row cosines, column cosines, normal; origin = the first sorted slice's
-//!   position. Steps that differ from the mean by more than 1 % (0.01 mm at least), gaps of
+//!   columns = row cosines, column cosines, normal, made orthonormal as ITK does (rounded
+//!   cosines within 1e-3 of unit length silently, others with a warning; row and column
+//!   not perpendicular are refused); origin = the first sorted slice's position. Steps that differ from the mean by more than 1 % (0.01 mm at least), gaps of
 //!   about a whole step (missing slices), and positions that drift off the normal (gantry
 //!   tilt) are reported as warnings in [`crate::Opened::warnings`].
 //! - Pixels: one sample per pixel (MONOCHROME1/2; MONOCHROME1 is kept as stored, with a

@@ -10,7 +10,7 @@ use voxcast::volume::{Geometry, VoxelData};
 use voxcast::Volume;
 
 use super::jpeg::{decode_jpeg, JPEG_EXTENDED};
-use super::meta::{cross, is_dicom_file, read_meta, FileMeta, SliceMeta};
+use super::meta::{cross, cross3, is_dicom_file, read_meta, unit, FileMeta, SliceMeta};
 use super::rle::{decode_rle, RLE_LOSSLESS};
 use super::{FrameShape, FORMAT, SPACE};
 use crate::contain::contained;
@@ -325,6 +325,7 @@ fn order_and_geometry(
             }
         }
     }
+    let orientation = orthonormal(at, orientation, &mut warnings)?;
     let normal = cross(&orientation);
     let project = |p: &[f64; 3]| p[0] * normal[0] + p[1] * normal[1] + p[2] * normal[2];
     let n = slices.len();
@@ -381,6 +382,51 @@ fn order_and_geometry(
         .with_origin(origin)
         .map_err(|e| bad("ImagePositionPatient", e))?;
     Ok((g, warnings))
+}
+
+/// How far the squared length of a cosine vector may be from 1, and their dot product from
+/// 0, for them to count as rounded unit vectors (GDCM's `DirectionCosines::IsValid`).
+const COSINE_TOLERANCE: f64 = 1e-3;
+
+/// The row and column cosines `o` made orthonormal, as ITK's GDCMImageIO does after GDCM's
+/// check: normal = unit(row × column), row = unit(column × normal), column = normal × row
+/// (the column keeps its direction; the row loses any part along it). Cosines within
+/// [`COSINE_TOLERANCE`] of unit length are rounding and are fixed silently; longer or shorter
+/// ones are scaled to unit length with a warning (GDCM: "DirectionCosines was not
+/// normalized. Fixed"). Row and column not perpendicular after that, or a zero vector, are
+/// refused: GDCM falls back to axial cosines there, which would place the volume wrongly.
+fn orthonormal(at: &Path, o: [f64; 6], warnings: &mut Vec<String>) -> Result<[f64; 6], IoError> {
+    let (row, column) = ([o[0], o[1], o[2]], [o[3], o[4], o[5]]);
+    let length = |v: [f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let (lr, lc) = (length(row), length(column));
+    if lr == 0.0 || lc == 0.0 {
+        return Err(IoError::header(
+            at,
+            "ImageOrientationPatient",
+            format!("{o:?} has a zero vector"),
+        ));
+    }
+    let (row, column) = (unit(row), unit(column));
+    let dot: f64 = (0..3).map(|i| row[i] * column[i]).sum();
+    if dot.abs() >= COSINE_TOLERANCE {
+        return Err(IoError::header(
+            at,
+            "ImageOrientationPatient",
+            format!(
+                "{o:?}: the row and column cosines are not perpendicular (they meet at {:.2}°)",
+                dot.clamp(-1.0, 1.0).acos().to_degrees()
+            ),
+        ));
+    }
+    if (lr * lr - 1.0).abs() >= COSINE_TOLERANCE || (lc * lc - 1.0).abs() >= COSINE_TOLERANCE {
+        warnings.push(format!(
+            "ImageOrientationPatient {o:?}: cosine vectors of length {lr:.4} and {lc:.4} scaled to unit length"
+        ));
+    }
+    let normal = unit(cross3(row, column));
+    let row = unit(cross3(column, normal));
+    let column = cross3(normal, row);
+    Ok([row[0], row[1], row[2], column[0], column[1], column[2]])
 }
 
 /// Warns when the steps between sorted slice positions `d` are not all `mean`.
@@ -608,6 +654,26 @@ mod tests {
         out.clear();
         push_masked(&mut out, &0x0FFFu16.to_le_bytes(), 2, 0, 12, true);
         assert_eq!(i16::from_le_bytes([out[0], out[1]]), -1);
+    }
+
+    /// Rounded cosines (J2K_pixelrep_mismatch.dcm's 0.9272\\−0.3746, of length 1.0000125)
+    /// become unit vectors silently; far from unit ones with a warning; skew ones are refused.
+    #[test]
+    fn direction_cosines_are_made_orthonormal() {
+        let at = Path::new("x.dcm");
+        let mut w = Vec::new();
+        let o = orthonormal(at, [1.0, 0.0, 0.0, 0.0, 0.9272, -0.3746], &mut w).unwrap();
+        let len = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!((len(&o[..3]) - 1.0).abs() < 1e-15 && (len(&o[3..]) - 1.0).abs() < 1e-15);
+        // The column keeps its direction.
+        assert!((o[4] / o[5] - 0.9272 / -0.3746).abs() < 1e-12, "{o:?}");
+        assert!(w.is_empty(), "{w:?}");
+        let exact = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        assert_eq!(orthonormal(at, exact, &mut w).unwrap(), exact);
+        assert_eq!(orthonormal(at, [2.0, 0.0, 0.0, 0.0, 0.5, 0.0], &mut w).unwrap(), exact);
+        assert_eq!(w.len(), 1, "{w:?}");
+        let err = orthonormal(at, [1.0, 0.0, 0.0, 0.1, 1.0, 0.0], &mut w).unwrap_err();
+        assert!(err.to_string().contains("not perpendicular"), "{err}");
     }
 
     #[test]
