@@ -7,7 +7,7 @@ import numpy as np
 import pydicom
 from pydicom.pixels import apply_modality_lut
 
-from peer_common import NotCompared, Reference, to_space, value_difference
+from peer_common import NotCompared, Reference, Refuses, to_space, value_difference
 
 # Lossy transfer syntaxes: JPEG baseline and extended, JPEG-LS near-lossless, JPEG 2000
 # (part 1 and HTJ2K) that may be lossy.
@@ -36,6 +36,8 @@ def reference(path):
         raise NotCompared("no pixel data (not an image)")
     if int(ds.get("SamplesPerPixel", 1)) != 1:
         raise NotCompared("colour (voxcast reads grey images)")
+    if ds.get("PhotometricInterpretation") == "PALETTE COLOR":
+        raise Refuses("PALETTE COLOR: palette indices, not grey values")
     try:
         arr = ds.pixel_array
     except Exception as e:  # no decoder here for this transfer syntax

@@ -188,6 +188,18 @@ fn rounded_direction_cosines_become_unit_vectors() {
     assert!(err.contains("ImageOrientationPatient") && err.contains("not perpendicular"), "{err}");
 }
 
+/// A PALETTE COLOR image (pydicom's `examples_palette.dcm`) is colour through a palette,
+/// not grey values: refused naming its photometric interpretation.
+#[test]
+fn palette_colour_is_refused_naming_it() {
+    let dir = scratch("dicom-palette");
+    let mut obj = mr_slice(16);
+    strings(&mut obj, tags::PHOTOMETRIC_INTERPRETATION, VR::CS, &["PALETTE COLOR"]);
+    put_u16_pixels(&mut obj, 1);
+    let err = read(&write(obj, &dir.join("palette.dcm"), EXPLICIT)).unwrap_err().to_string();
+    assert!(err.contains("PALETTE COLOR") && err.contains("colour through a palette"), "{err}");
+}
+
 /// A study folder (series in subfolders) is not a volume: the error names the subfolders.
 #[test]
 fn a_folder_of_series_folders_names_them() {

@@ -41,7 +41,7 @@
 //!
 //! **Rejected:** a series whose slices differ in rows, columns, bits, orientation or pixel
 //! spacing ("mixed sizes"), two slices at the same position (a 4D or multi-echo series),
-//! colour (Samples per Pixel > 1), float pixel data, JPEG-LS, JPEG XL and HTJ2K, and
+//! colour (Samples per Pixel > 1, and PALETTE COLOR: palette indices), float pixel data, JPEG-LS, JPEG XL and HTJ2K, and
 //! anything over the [`crate::Limits`] (checked before pixel data is decoded).
 //!
 //! **Damaged files** are refused with one line, never a panic or a runaway allocation: each

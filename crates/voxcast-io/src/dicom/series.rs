@@ -221,6 +221,14 @@ fn check_consistent(metas: &[FileMeta], slices: &[SliceMeta]) -> Result<(), IoEr
                 "grey images (1 sample) are read",
             ));
         }
+        if m.photometric == "PALETTE COLOR" {
+            return Err(IoError::unsupported_field(
+                p,
+                "PhotometricInterpretation",
+                &m.photometric,
+                "colour through a palette; voxcast reads grey images",
+            ));
+        }
         if ![8, 16, 32].contains(&m.bits_allocated) {
             return Err(IoError::unsupported_field(
                 p,
