@@ -200,6 +200,53 @@ fn palette_colour_is_refused_naming_it() {
     assert!(err.contains("PALETTE COLOR") && err.contains("colour through a palette"), "{err}");
 }
 
+/// An enhanced object with `items` per-frame functional groups (each a Plane Position at
+/// z = 2·i) for `frames` frames.
+fn enhanced(frames: u16, items: usize) -> dicom_object::InMemDicomObject {
+    let mut obj = mr_slice(16);
+    strings(&mut obj, tags::NUMBER_OF_FRAMES, VR::IS, &[&frames.to_string()]);
+    let items: Vec<_> = (0..items)
+        .map(|i| {
+            let mut position = dicom_object::InMemDicomObject::new_empty();
+            let z = (2 * i).to_string();
+            strings(&mut position, tags::IMAGE_POSITION_PATIENT, VR::DS, &["0", "0", &z]);
+            let mut item = dicom_object::InMemDicomObject::new_empty();
+            item.put(DataElement::new(
+                tags::PLANE_POSITION_SEQUENCE,
+                VR::SQ,
+                dicom_core::value::DataSetSequence::from(vec![position]),
+            ));
+            item
+        })
+        .collect();
+    obj.put(DataElement::new(
+        tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE,
+        VR::SQ,
+        dicom_core::value::DataSetSequence::from(items),
+    ));
+    put_u16_pixels(&mut obj, frames);
+    obj
+}
+
+/// More per-frame functional groups than frames (pydicom's `liver_1frame.dcm`: 3 items for
+/// 1 frame) are read as pydicom and GDCM read them: the first Number of Frames items, with
+/// a warning. Fewer items than frames are refused.
+#[test]
+fn extra_per_frame_functional_groups_are_ignored_with_a_warning() {
+    let dir = scratch("dicom-per-frame");
+    let opened = read(&write(enhanced(2, 3), &dir.join("extra.dcm"), EXPLICIT)).unwrap();
+    let g = opened.volume.geometry();
+    assert_eq!(g.dims(), [4, 4, 2]);
+    assert_eq!(g.spacing()[2], 2.0);
+    assert!(
+        opened.warnings.iter().any(|w| w.contains("3 items for 2 frames: the first 2 are read")),
+        "{:?}",
+        opened.warnings
+    );
+    let err = read(&write(enhanced(3, 2), &dir.join("few.dcm"), EXPLICIT)).unwrap_err();
+    assert!(err.to_string().contains("has 2 items for 3 frames"), "{err}");
+}
+
 /// A study folder (series in subfolders) is not a volume: the error names the subfolders.
 #[test]
 fn a_folder_of_series_folders_names_them() {

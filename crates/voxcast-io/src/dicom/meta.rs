@@ -68,6 +68,8 @@ pub(crate) struct FileMeta {
     pub slice_step: Option<f64>,
     /// True when the frames carry their own positions (enhanced multi-frame objects).
     pub per_frame_positions: bool,
+    /// What looked wrong in the file but was read anyway (warnings, without the path).
+    pub notes: Vec<String>,
     /// The Modality LUT Sequence's table (0028,3000), applied instead of any rescale.
     pub modality_lut: Option<Arc<ModalityLut>>,
     /// True when Rescale Slope or Intercept is given beside a Modality LUT Sequence (the
@@ -368,6 +370,7 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
             .or(float(&obj, tags::SLICE_THICKNESS))
             .filter(|s| s.is_finite() && *s > 0.0),
         per_frame_positions: false,
+        notes: Vec::new(),
         modality_lut: None,
         lut_and_rescale: false,
     };
@@ -395,13 +398,23 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
         Some(items) if !items.is_empty() => {
             // Enhanced multi-frame: position, orientation, spacing and rescale per frame,
             // falling back to the shared functional groups.
-            if items.len() != frames as usize {
+            // One item per frame (PS3.3 C.7.6.16.1). More items than frames (pydicom's
+            // liver_1frame.dcm: 3 items, 1 frame) are read as pydicom and GDCM read them:
+            // the first Number of Frames items, with a warning; fewer is refused.
+            if items.len() < frames as usize {
                 return Err(IoError::header(
                     path,
                     "PerFrameFunctionalGroupsSequence",
-                    format!("has {} items for {frames} frames", items.len()),
+                    format!("has {} items for {frames} frames (one per frame needed)", items.len()),
                 ));
             }
+            if items.len() > frames as usize {
+                meta.notes.push(format!(
+                    "PerFrameFunctionalGroupsSequence has {} items for {frames} frames: the first {frames} are read",
+                    items.len()
+                ));
+            }
+            let items = &items[..frames as usize];
             for (f, it) in items.iter().enumerate() {
                 let groups = [Some(it), shared];
                 let transform = groups

@@ -170,6 +170,11 @@ pub fn read_dicom_series(
     let mut warnings = Vec::new();
     let (geometry, order_warnings) = order_and_geometry(&at, first, &mut slices)?;
     warnings.extend(order_warnings);
+    let mut files: Vec<usize> = slices.iter().map(|s| s.file).collect();
+    files.dedup();
+    for m in files.iter().map(|&f| &metas[f]) {
+        warnings.extend(m.notes.iter().map(|n| format!("{}: {n}", m.path.display())));
+    }
     if let Some(m) = slices.iter().map(|s| &metas[s.file]).find(|m| m.lut_and_rescale) {
         warnings.push(format!(
             "{}: both a Modality LUT Sequence and Rescale Slope/Intercept (mutually exclusive, PS3.3 C.11.1): the LUT is applied",
