@@ -1,7 +1,7 @@
 //! Opening whatever the user names: `phantom:NAME[:N[:TYPE]]`, or a file by extension (and,
 //! for an unknown extension, by its first bytes).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use voxcast::phantom::PhantomSpec;
 use voxcast::Volume;
@@ -129,11 +129,74 @@ fn has_dicm_magic(path: &Path) -> bool {
         && &head[128..] == b"DICM"
 }
 
-/// A folder: a DICOM series when it holds DICOM files (`DICM` at byte 128), else a stack of
-/// numbered PNG or TIFF slices.
+/// The Media Storage SOP Class UID of a DICOMDIR (PS3.10 §8.6: Media Storage Directory).
+const MEDIA_STORAGE_DIRECTORY: &str = "1.2.840.10008.1.3.10";
+
+/// True when `path` is a DICOMDIR: named `DICOMDIR`, or a Part 10 file whose file meta group
+/// gives the Media Storage Directory SOP class. It indexes a file set and holds no image, so
+/// a folder read skips it (pydicom's `dicomdirtests/` hold several, named `DICOMDIR-…`).
+pub(crate) fn is_dicomdir(path: &Path) -> bool {
+    path.file_name().is_some_and(|n| n.eq_ignore_ascii_case("DICOMDIR"))
+        || media_storage_class(path).is_some_and(|c| c == MEDIA_STORAGE_DIRECTORY)
+}
+
+/// The Media Storage SOP Class UID (0002,0002) from the file meta group of a Part 10 file
+/// (explicit VR little endian, PS3.10 §7.1), read from its first 4 KiB.
+fn media_storage_class(path: &Path) -> Option<String> {
+    use std::io::Read;
+    let mut head = Vec::with_capacity(4096);
+    std::fs::File::open(path).ok()?.take(4096).read_to_end(&mut head).ok()?;
+    if head.get(128..132)? != b"DICM" {
+        return None;
+    }
+    let mut at = 132;
+    while let Some(h) = head.get(at..at + 8) {
+        let (group, element) = (u16::from_le_bytes([h[0], h[1]]), u16::from_le_bytes([h[2], h[3]]));
+        if group != 0x0002 {
+            return None;
+        }
+        let long = matches!(
+            &h[4..6],
+            b"OB"
+                | b"OW"
+                | b"SQ"
+                | b"UN"
+                | b"UT"
+                | b"UC"
+                | b"UR"
+                | b"OD"
+                | b"OF"
+                | b"OL"
+                | b"OV"
+                | b"SV"
+                | b"UV"
+        );
+        let (len, value_at) = if long {
+            let l = head.get(at + 8..at + 12)?;
+            (u32::from_le_bytes([l[0], l[1], l[2], l[3]]) as usize, at + 12)
+        } else {
+            (u16::from_le_bytes([h[6], h[7]]) as usize, at + 8)
+        };
+        if element == 0x0002 {
+            let value = head.get(value_at..value_at.checked_add(len)?)?;
+            return Some(String::from_utf8_lossy(value).trim_matches(['\0', ' ']).to_string());
+        }
+        at = value_at.checked_add(len)?;
+    }
+    None
+}
+
+/// True when `path` is a file a DICOM folder read takes: `DICM` at byte 128 and not a
+/// DICOMDIR.
+fn is_dicom_image_file(path: &Path) -> bool {
+    path.is_file() && has_dicm_magic(path) && !is_dicomdir(path)
+}
+
+/// A folder: a DICOM series when it holds DICOM files (`DICM` at byte 128; a DICOMDIR does
+/// not count), else a stack of numbered PNG or TIFF slices.
 fn open_folder(path: &Path, raw: &RawOptions, limits: &Limits) -> Result<Opened, IoError> {
     let entries = std::fs::read_dir(path).map_err(|e| IoError::os(path, e))?;
-    let dicom = entries.flatten().any(|e| e.path().is_file() && has_dicm_magic(&e.path()));
+    let dicom = entries.flatten().any(|e| is_dicom_image_file(&e.path()));
     if dicom {
         return open_dicom(path, raw, limits);
     }
@@ -157,20 +220,30 @@ fn open_folder(path: &Path, raw: &RawOptions, limits: &Limits) -> Result<Opened,
     })
 }
 
-/// The subfolders of `path` that hold a DICOM file (the first 64 entries of each looked at).
+/// The folders under `path` (to 4 levels down, as patient/study/series/… folders of a
+/// DICOMDIR file set nest) that hold a DICOM file, as paths relative to `path`, sorted (the
+/// first 64 entries of each folder looked at, 256 folders at most).
 fn dicom_subfolders(path: &Path) -> Vec<String> {
-    let Ok(entries) = std::fs::read_dir(path) else { return Vec::new() };
-    let mut found: Vec<String> = entries
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.is_dir())
-        .filter(|p| {
-            std::fs::read_dir(p).is_ok_and(|files| {
-                files.flatten().take(64).any(|f| f.path().is_file() && has_dicm_magic(&f.path()))
-            })
-        })
-        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
-        .collect();
+    let mut found = Vec::new();
+    let mut pending = vec![(path.to_path_buf(), 0)];
+    let mut visited = 0;
+    while let Some((folder, depth)) = pending.pop() {
+        visited += 1;
+        if visited > 256 {
+            break;
+        }
+        let Ok(entries) = std::fs::read_dir(&folder) else { continue };
+        let entries: Vec<PathBuf> = entries.flatten().take(64).map(|e| e.path()).collect();
+        if depth > 0 && entries.iter().any(|f| is_dicom_image_file(f)) {
+            if let Ok(relative) = folder.strip_prefix(path) {
+                found.push(relative.to_string_lossy().into_owned());
+            }
+            continue;
+        }
+        if depth < 4 {
+            pending.extend(entries.into_iter().filter(|p| p.is_dir()).map(|p| (p, depth + 1)));
+        }
+    }
     found.sort();
     found
 }

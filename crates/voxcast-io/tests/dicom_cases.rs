@@ -260,3 +260,50 @@ fn a_folder_of_series_folders_names_them() {
     let err = read(&dir).unwrap_err().to_string();
     assert!(err.contains("2 of its subfolders hold DICOM files (series-a, series-b)"), "{err}");
 }
+
+/// A DICOMDIR-like object: the Media Storage Directory class, no image.
+fn dicomdir(path: &std::path::Path) {
+    let mut obj = dicom_object::InMemDicomObject::new_empty();
+    obj.put(DataElement::new(
+        tags::SOP_CLASS_UID,
+        VR::UI,
+        PrimitiveValue::from("1.2.840.10008.1.3.10"),
+    ));
+    obj.put(DataElement::new(tags::FILE_SET_ID, VR::CS, PrimitiveValue::from("TEST")));
+    write(obj, path, EXPLICIT);
+}
+
+/// A DICOMDIR beside a series (named DICOMDIR, or known by its Media Storage Directory
+/// class, as pydicom's `DICOMDIR-implicit`) is skipped: the folder reads as its series; a
+/// folder holding only a DICOMDIR and series folders (nested, as in pydicom's
+/// `dicomdirtests/`) names them; a DICOMDIR named on its own says what it is.
+#[test]
+fn a_dicomdir_is_skipped_in_a_folder() {
+    let dir = scratch("dicom-dicomdir");
+    let series = dir.join("series");
+    std::fs::create_dir_all(&series).unwrap();
+    for z in 0..2 {
+        let mut obj = mr_slice(16);
+        strings(&mut obj, tags::IMAGE_POSITION_PATIENT, VR::DS, &["0", "0", &z.to_string()]);
+        put_u16_pixels(&mut obj, 1);
+        write(obj, &series.join(format!("{z}.dcm")), EXPLICIT);
+    }
+    dicomdir(&series.join("DICOMDIR"));
+    dicomdir(&series.join("index-copy"));
+    let opened = read(&series).unwrap();
+    assert_eq!(opened.volume.dims(), [4, 4, 2]);
+    assert!(opened.warnings.is_empty(), "{:?}", opened.warnings);
+
+    // A file set: its DICOMDIR, and series folders nested under patient and study folders.
+    dicomdir(&dir.join("DICOMDIR"));
+    let nested = dir.join("patient").join("study").join("mr");
+    std::fs::create_dir_all(&nested).unwrap();
+    std::fs::copy(series.join("0.dcm"), nested.join("0.dcm")).unwrap();
+    let err = read(&dir).unwrap_err().to_string();
+    assert!(
+        err.contains("2 of its subfolders hold DICOM files (patient/study/mr, series)"),
+        "{err}"
+    );
+    let err = read(&dir.join("DICOMDIR")).unwrap_err().to_string();
+    assert!(err.contains("a DICOMDIR"), "{err}");
+}

@@ -312,6 +312,15 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
             .by_uid(class)
             .map(|e| format!(" ({})", e.name))
             .unwrap_or_default();
+        if obj.meta().media_storage_sop_class_uid().trim_end_matches(['\0', ' '])
+            == "1.2.840.10008.1.3.10"
+        {
+            return Err(IoError::data(
+                path,
+                "DICOM",
+                "not an image: a DICOMDIR (an index of the files of a study): name the folder of one series",
+            ));
+        }
         let what = if class.is_empty() {
             "an object without a SOP Class UID".to_string()
         } else {

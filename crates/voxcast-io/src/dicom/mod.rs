@@ -2,8 +2,11 @@
 //! (`dicom-object`, `dicom-pixeldata`).
 //!
 //! **Read:**
-//! - Files: those with `DICM` at byte 128 (other files in the folder, such as `SHA256SUMS`
-//!   or `DICOMDIR` without it, are skipped); the folder is not searched recursively.
+//! - Files: those with `DICM` at byte 128 (other files in the folder, such as `SHA256SUMS`,
+//!   are skipped), except a DICOMDIR (named so, or of the Media Storage Directory class
+//!   1.2.840.10008.1.3.10: an index, not an image); the folder is not searched
+//!   recursively (a folder without DICOM files names its subfolders, 4 levels down, that
+//!   hold some).
 //! - Series: files are grouped by Series Instance UID (an empty UID is a series of its own).
 //!   One series is read: the only one, or the one [`DicomOptions::series`] names; with several
 //!   and none named, the error lists them ([`list_series`] gives them to `voxcast info`).

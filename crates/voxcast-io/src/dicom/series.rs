@@ -67,7 +67,7 @@ fn collect_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, IoError> {
             let mut found = Vec::new();
             for entry in std::fs::read_dir(input).map_err(|e| IoError::os(input, e))? {
                 let path = entry.map_err(|e| IoError::os(input, e))?.path();
-                if path.is_file() && is_dicom_file(&path) {
+                if path.is_file() && is_dicom_file(&path) && !crate::open::is_dicomdir(&path) {
                     found.push(path);
                 }
             }
