@@ -307,3 +307,45 @@ fn a_dicomdir_is_skipped_in_a_folder() {
     let err = read(&dir.join("DICOMDIR")).unwrap_err().to_string();
     assert!(err.contains("a DICOMDIR"), "{err}");
 }
+
+/// A folder with files that cannot be read (pydicom-data's `data/`, holding
+/// `emri_small_jpeg_2k_lossless_too_short.dcm`) reads as its series, with a warning naming
+/// each skipped file and its cause, as a DICOM browser imports what it can; but a file of
+/// the series being read whose pixel data is damaged fails the read, naming it.
+#[test]
+fn unreadable_files_of_a_folder_are_skipped_unless_in_the_series() {
+    let dir = scratch("dicom-damaged");
+    let slice = |z: usize, series: &str| {
+        let mut obj = mr_slice(16);
+        strings(&mut obj, tags::IMAGE_POSITION_PATIENT, VR::DS, &["0", "0", &z.to_string()]);
+        strings(&mut obj, tags::SERIES_INSTANCE_UID, VR::UI, &[series]);
+        put_u16_pixels(&mut obj, 1);
+        obj
+    };
+    for z in 0..2 {
+        write(slice(z, "1.2.3"), &dir.join(format!("{z}.dcm")), EXPLICIT);
+    }
+    // Another series' file cut inside its pixel data, and a file that is DICM and noise.
+    let cut = write(slice(5, "1.2.9"), &dir.join("cut.dcm"), EXPLICIT);
+    let bytes = std::fs::read(&cut).unwrap();
+    std::fs::write(&cut, &bytes[..bytes.len() - 10]).unwrap();
+    let mut noise = vec![0u8; 128];
+    noise.extend_from_slice(b"DICM");
+    noise.extend_from_slice(&[0xFF; 40]);
+    std::fs::write(dir.join("noise.dcm"), noise).unwrap();
+    let opened = read(&dir).unwrap();
+    assert_eq!(opened.volume.dims(), [4, 4, 2]);
+    for name in ["cut.dcm", "noise.dcm"] {
+        assert!(
+            opened.warnings.iter().any(|w| w.starts_with("skipped") && w.contains(name)),
+            "{name}: {:?}",
+            opened.warnings
+        );
+    }
+    // The cut file said to be of the series read: the read fails, naming it.
+    write(slice(5, "1.2.3"), &cut, EXPLICIT);
+    let bytes = std::fs::read(&cut).unwrap();
+    std::fs::write(&cut, &bytes[..bytes.len() - 10]).unwrap();
+    let err = read(&dir).unwrap_err().to_string();
+    assert!(err.contains("cut.dcm") && err.lines().count() == 1, "{err}");
+}

@@ -295,6 +295,28 @@ pub fn is_dicom_file(path: &Path) -> bool {
 /// Reads the attributes of `path` (everything before the pixel data) and its slices.
 pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<SliceMeta>), IoError> {
     super::structure::check_structure(path)?;
+    read_attributes(index, path)
+}
+
+/// [`read_meta`], except that a file damaged only in or after its pixel data still gives its
+/// attributes, with the damage beside them (a folder read then knows which series the
+/// damaged file belongs to).
+pub(crate) fn read_meta_lenient(
+    index: usize,
+    path: &Path,
+) -> Result<(FileMeta, Vec<SliceMeta>, Option<IoError>), IoError> {
+    let damage = match super::structure::check_structure_reporting(path) {
+        Ok(()) => None,
+        Err(d) if d.after_header => Some(d.error),
+        Err(d) => return Err(d.error),
+    };
+    let (meta, slices) = read_attributes(index, path)?;
+    Ok((meta, slices, damage))
+}
+
+/// The attributes and slices of `path`, whose structure has been checked up to its pixel
+/// data.
+fn read_attributes(index: usize, path: &Path) -> Result<(FileMeta, Vec<SliceMeta>), IoError> {
     let obj = crate::contain::contained(path, "DICOM", || {
         OpenFileOptions::new()
             .read_until(tags::PIXEL_DATA)

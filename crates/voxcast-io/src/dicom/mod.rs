@@ -52,7 +52,11 @@
 //! within what holds it, so no value is larger than the file), RLE fragments are checked
 //! against their frame before decoding (`rle.rs`), JPEG Extended streams are decoded with
 //! every length checked (`jpeg/`), and a panic inside dicom-rs' decoders is
-//! contained at the call ([`crate::contain`]) and reported as the file's error.
+//! contained at the call ([`crate::contain`]) and reported as the file's error. In a folder,
+//! a file that cannot be read (damaged, or not an image: RT Plan, SR, …) is skipped with a
+//! warning naming it and the cause, as a DICOM browser imports what it can; but a file whose
+//! attributes say it belongs to the series being read and whose pixel data is damaged fails
+//! the read, naming it. A file named on its own must read.
 
 mod jpeg;
 mod meta;

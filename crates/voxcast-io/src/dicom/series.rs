@@ -10,7 +10,9 @@ use voxcast::volume::{Geometry, VoxelData};
 use voxcast::Volume;
 
 use super::jpeg::{decode_jpeg, JPEG_EXTENDED};
-use super::meta::{cross, cross3, is_dicom_file, read_meta, unit, FileMeta, SliceMeta};
+use super::meta::{
+    cross, cross3, is_dicom_file, read_meta, read_meta_lenient, unit, FileMeta, SliceMeta,
+};
 use super::rle::{decode_rle, RLE_LOSSLESS};
 use super::{FrameShape, FORMAT, SPACE};
 use crate::contain::contained;
@@ -59,8 +61,9 @@ const TRANSFER_SYNTAXES: &[(&str, &str)] = &[
     ("1.2.840.10008.1.2.5", "RLE lossless"),
 ];
 
-/// The DICOM files named by `inputs`: folders (their DICOM files, sorted by name) and files.
-fn collect_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, IoError> {
+/// The DICOM files named by `inputs`: folders (their DICOM files, sorted by name, but no
+/// DICOMDIR) and files, each with whether it was found in a folder.
+fn collect_files(inputs: &[PathBuf]) -> Result<Vec<(PathBuf, bool)>, IoError> {
     let mut files = Vec::new();
     for input in inputs {
         if input.is_dir() {
@@ -68,13 +71,13 @@ fn collect_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, IoError> {
             for entry in std::fs::read_dir(input).map_err(|e| IoError::os(input, e))? {
                 let path = entry.map_err(|e| IoError::os(input, e))?.path();
                 if path.is_file() && is_dicom_file(&path) && !crate::open::is_dicomdir(&path) {
-                    found.push(path);
+                    found.push((path, true));
                 }
             }
             found.sort();
             files.extend(found);
         } else if is_dicom_file(input) {
-            files.push(input.clone());
+            files.push((input.clone(), false));
         } else {
             return Err(IoError::header(
                 input,
@@ -94,23 +97,59 @@ fn collect_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, IoError> {
     Ok(files)
 }
 
-/// Reads the attributes of every file.
-fn scan(inputs: &[PathBuf]) -> Result<(Vec<FileMeta>, Vec<SliceMeta>), IoError> {
+/// The files of a folder read.
+struct Scan {
+    /// The readable files' attributes.
+    metas: Vec<FileMeta>,
+    /// Their slices.
+    slices: Vec<SliceMeta>,
+    /// Files of a folder whose attributes were read but whose pixel data is damaged: their
+    /// Series Instance UID and the damage.
+    damaged: Vec<(String, IoError)>,
+    /// Files of a folder that could not be read (damaged before their pixel data, or not
+    /// images: RT Plan, SR, …).
+    skipped: Vec<IoError>,
+}
+
+/// Reads the attributes of every file. A file named on its own must read; a file found in
+/// a folder that does not is set aside ([`Scan::damaged`], [`Scan::skipped`]), as a DICOM
+/// browser imports what it can, unless no file of the folder reads (then the first error).
+fn scan(inputs: &[PathBuf]) -> Result<Scan, IoError> {
     let files = collect_files(inputs)?;
-    let mut metas = Vec::with_capacity(files.len());
-    let mut slices = Vec::new();
-    for (i, f) in files.iter().enumerate() {
-        let (m, s) = read_meta(i, f)?;
-        metas.push(m);
-        slices.extend(s);
+    let mut scan =
+        Scan { metas: Vec::new(), slices: Vec::new(), damaged: Vec::new(), skipped: Vec::new() };
+    for (f, in_folder) in &files {
+        let index = scan.metas.len();
+        if !in_folder {
+            let (m, s) = read_meta(index, f)?;
+            scan.metas.push(m);
+            scan.slices.extend(s);
+            continue;
+        }
+        match read_meta_lenient(index, f) {
+            Ok((m, s, None)) => {
+                scan.metas.push(m);
+                scan.slices.extend(s);
+            }
+            Ok((m, _, Some(damage))) => scan.damaged.push((m.series, damage)),
+            Err(e) => scan.skipped.push(e),
+        }
     }
-    Ok((metas, slices))
+    if scan.metas.is_empty() {
+        if !scan.damaged.is_empty() {
+            return Err(scan.damaged.swap_remove(0).1);
+        }
+        if !scan.skipped.is_empty() {
+            return Err(scan.skipped.swap_remove(0));
+        }
+    }
+    Ok(scan)
 }
 
 /// The series among `inputs` (folders or files), in the order of their UIDs.
 pub fn list_series(inputs: &[PathBuf]) -> Result<Vec<SeriesInfo>, IoError> {
-    let (metas, slices) = scan(inputs)?;
-    Ok(group(&metas, &slices))
+    let scan = scan(inputs)?;
+    Ok(group(&scan.metas, &scan.slices))
 }
 
 fn group(metas: &[FileMeta], slices: &[SliceMeta]) -> Vec<SeriesInfo> {
@@ -134,6 +173,10 @@ fn group(metas: &[FileMeta], slices: &[SliceMeta]) -> Vec<SeriesInfo> {
     series.into_values().collect()
 }
 
+/// How many files of a folder that could not be read are named in warnings (the rest are
+/// counted).
+const SKIPPED_SHOWN: usize = 3;
+
 /// Reads one series of `inputs` (folders or files) as a volume.
 pub fn read_dicom_series(
     inputs: &[PathBuf],
@@ -141,8 +184,11 @@ pub fn read_dicom_series(
     limits: &Limits,
 ) -> Result<Opened, IoError> {
     let at = inputs.first().cloned().unwrap_or_default();
-    let (metas, slices) = scan(inputs)?;
+    let Scan { metas, slices, mut damaged, skipped } = scan(inputs)?;
     let found = group(&metas, &slices);
+    if let Some(i) = damaged.iter().position(|(s, _)| options.series.as_ref() == Some(s)) {
+        return Err(damaged.swap_remove(i).1);
+    }
     let uid = match (&options.series, found.as_slice()) {
         (Some(uid), _) => {
             if !found.iter().any(|s| &s.uid == uid) {
@@ -163,6 +209,10 @@ pub fn read_dicom_series(
             })
         }
     };
+    // A file of the series whose pixel data is damaged fails the series, naming it.
+    if let Some(i) = damaged.iter().position(|(s, _)| *s == uid) {
+        return Err(damaged.swap_remove(i).1);
+    }
     let mut slices: Vec<SliceMeta> =
         slices.into_iter().filter(|s| metas[s.file].series == uid).collect();
     let first = &metas[slices[0].file];
@@ -170,6 +220,14 @@ pub fn read_dicom_series(
     let mut warnings = Vec::new();
     let (geometry, order_warnings) = order_and_geometry(&at, first, &mut slices)?;
     warnings.extend(order_warnings);
+    let unread: Vec<&IoError> = skipped.iter().chain(damaged.iter().map(|(_, e)| e)).collect();
+    warnings.extend(unread.iter().take(SKIPPED_SHOWN).map(|e| format!("skipped {e}")));
+    if unread.len() > SKIPPED_SHOWN {
+        warnings.push(format!(
+            "skipped {} more files of the folder that could not be read",
+            unread.len() - SKIPPED_SHOWN
+        ));
+    }
     let mut files: Vec<usize> = slices.iter().map(|s| s.file).collect();
     files.dedup();
     for m in files.iter().map(|&f| &metas[f]) {

@@ -55,13 +55,37 @@ struct Walker<'p> {
     path: &'p Path,
     reader: BufReader<File>,
     pos: u64,
+    /// True once the top-level Pixel Data element's header has been read.
+    pixel_data: bool,
 }
 
 /// Checks the element structure of the Part 10 file `path` (see the module notes).
 pub(crate) fn check_structure(path: &Path) -> Result<(), IoError> {
-    let file = File::open(path).map_err(|e| IoError::os(path, e))?;
-    let len = file.metadata().map_err(|e| IoError::os(path, e))?.len();
-    let mut w = Walker { path, reader: BufReader::new(file), pos: 0 };
+    check_structure_reporting(path).map_err(|d| d.error)
+}
+
+/// Damage found by [`check_structure_reporting`].
+pub(crate) struct Damage {
+    /// What is wrong, and where.
+    pub error: IoError,
+    /// True when it lies in or after the top-level Pixel Data element: every element before
+    /// it was checked and is sound, so the attributes before the pixel data can be read.
+    pub after_header: bool,
+}
+
+/// [`check_structure`], saying on damage whether the attributes before the pixel data are
+/// sound (a file cut inside its pixel data, as pydicom-data's
+/// `emri_small_jpeg_2k_lossless_too_short.dcm`).
+pub(crate) fn check_structure_reporting(path: &Path) -> Result<(), Damage> {
+    let early = |error| Damage { error, after_header: false };
+    let file = File::open(path).map_err(|e| early(IoError::os(path, e)))?;
+    let len = file.metadata().map_err(|e| early(IoError::os(path, e)))?.len();
+    let mut w = Walker { path, reader: BufReader::new(file), pos: 0, pixel_data: false };
+    walk(&mut w, len).map_err(|error| Damage { error, after_header: w.pixel_data })
+}
+
+/// The walk of [`check_structure`] over a file of `len` bytes.
+fn walk(w: &mut Walker, len: u64) -> Result<(), IoError> {
     if len < 132 {
         return Err(w.truncated("the preamble"));
     }
@@ -227,6 +251,9 @@ impl Walker<'_> {
                 return Ok(());
             }
             let (tag, vr, length) = self.header(enc, end)?;
+            if depth == 0 && tag == PIXEL_DATA {
+                self.pixel_data = true;
+            }
             if tag == ITEM_END && delimited {
                 return Ok(());
             }
