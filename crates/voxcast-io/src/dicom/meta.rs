@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use std::borrow::Cow;
+use std::sync::Arc;
 
 use dicom_core::dictionary::{DataDictionary, DataDictionaryEntry, VirtualVr};
 use dicom_core::{DataElement, PrimitiveValue, VR};
@@ -67,8 +68,94 @@ pub(crate) struct FileMeta {
     pub slice_step: Option<f64>,
     /// True when the frames carry their own positions (enhanced multi-frame objects).
     pub per_frame_positions: bool,
-    /// True when a Modality LUT Sequence (0028,3000) is given (not applied).
-    pub modality_lut: bool,
+    /// What looked wrong in the file but was read anyway (warnings, without the path).
+    pub notes: Vec<String>,
+    /// The Modality LUT Sequence's table (0028,3000), applied instead of any rescale.
+    pub modality_lut: Option<Arc<ModalityLut>>,
+    /// True when Rescale Slope or Intercept is given beside a Modality LUT Sequence (the
+    /// standard makes them mutually exclusive; the LUT is applied).
+    pub lut_and_rescale: bool,
+}
+
+/// A Modality LUT (PS3.3 C.11.1): stored values `first`, `first + 1`, … map to `entries`;
+/// values below `first` take the first entry, values past the last mapped one the last.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ModalityLut {
+    /// The first stored value mapped (LUT Descriptor value 2).
+    pub first: i64,
+    /// The output values (LUT Data, LUT Descriptor value 1 of them; never empty).
+    pub entries: Vec<i32>,
+}
+
+impl ModalityLut {
+    /// The output value of the stored value `v`.
+    pub fn apply(&self, v: f64) -> f64 {
+        let last = self.entries.len() as i64 - 1;
+        let i = (v as i64).saturating_sub(self.first).clamp(0, last);
+        self.entries[i as usize] as f64
+    }
+}
+
+/// The Modality LUT Sequence's first item (PS3.3 C.11.1.1.1), or None when absent.
+///
+/// LUT Descriptor: the number of entries (0 means 65536), the first stored value mapped (SS
+/// when the pixel representation is signed, else US, whatever VR the file gives it), and the
+/// bits per entry (1 to 16). LUT Data: one entry per 16-bit word (US or OW, masked to the
+/// bits per entry; SS kept signed).
+fn modality_lut(
+    path: &Path,
+    obj: &InMemDicomObject,
+    signed: bool,
+) -> Result<Option<ModalityLut>, IoError> {
+    let Some(lut) = item(obj, tags::MODALITY_LUT_SEQUENCE) else { return Ok(None) };
+    let field = "ModalityLUTSequence";
+    let descriptor = lut
+        .element_opt(tags::LUT_DESCRIPTOR)
+        .ok()
+        .flatten()
+        .and_then(|e| e.to_multi_int::<i64>().ok())
+        .filter(|d| d.len() == 3)
+        .ok_or_else(|| IoError::header(path, field, "has no LUT Descriptor of 3 numbers"))?;
+    let count = match descriptor[0] & 0xFFFF {
+        0 => 65536,
+        n => n as usize,
+    };
+    let word = (descriptor[1] & 0xFFFF) as u16;
+    let first = if signed { word as i16 as i64 } else { word as i64 };
+    let bits = descriptor[2];
+    if !(1..=16).contains(&bits) {
+        return Err(IoError::header(
+            path,
+            field,
+            format!("LUT Descriptor gives {bits} bits per entry (8 or 16 expected)"),
+        ));
+    }
+    let mask = ((1u32 << bits) - 1) as i32;
+    let data = lut.element_opt(tags::LUT_DATA).ok().flatten();
+    let entries: Vec<i32> = match data.and_then(|e| e.value().primitive()) {
+        Some(PrimitiveValue::U16(v)) => v.iter().map(|&w| w as i32 & mask).collect(),
+        Some(PrimitiveValue::I16(v)) => v.iter().map(|&w| w as i32).collect(),
+        Some(PrimitiveValue::U8(b)) => {
+            b.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]]) as i32 & mask).collect()
+        }
+        Some(other) => other
+            .to_multi_int::<i64>()
+            .map_err(|e| IoError::header(path, field, format!("LUT Data: {e}")))?
+            .into_iter()
+            .map(|w| (w & 0xFFFF) as i32 & mask)
+            .collect(),
+        None => return Err(IoError::header(path, field, "has no LUT Data")),
+    };
+    if entries.len() < count {
+        return Err(IoError::header(
+            path,
+            field,
+            format!("LUT Data holds {} entries, the LUT Descriptor says {count}", entries.len()),
+        ));
+    }
+    let mut entries = entries;
+    entries.truncate(count);
+    Ok(Some(ModalityLut { first, entries }))
 }
 
 /// `tag` of `obj`, its value re-read by the VR the standard dictionary gives where the file
@@ -208,6 +295,28 @@ pub fn is_dicom_file(path: &Path) -> bool {
 /// Reads the attributes of `path` (everything before the pixel data) and its slices.
 pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<SliceMeta>), IoError> {
     super::structure::check_structure(path)?;
+    read_attributes(index, path)
+}
+
+/// [`read_meta`], except that a file damaged only in or after its pixel data still gives its
+/// attributes, with the damage beside them (a folder read then knows which series the
+/// damaged file belongs to).
+pub(crate) fn read_meta_lenient(
+    index: usize,
+    path: &Path,
+) -> Result<(FileMeta, Vec<SliceMeta>, Option<IoError>), IoError> {
+    let damage = match super::structure::check_structure_reporting(path) {
+        Ok(()) => None,
+        Err(d) if d.after_header => Some(d.error),
+        Err(d) => return Err(d.error),
+    };
+    let (meta, slices) = read_attributes(index, path)?;
+    Ok((meta, slices, damage))
+}
+
+/// The attributes and slices of `path`, whose structure has been checked up to its pixel
+/// data.
+fn read_attributes(index: usize, path: &Path) -> Result<(FileMeta, Vec<SliceMeta>), IoError> {
     let obj = crate::contain::contained(path, "DICOM", || {
         OpenFileOptions::new()
             .read_until(tags::PIXEL_DATA)
@@ -225,6 +334,15 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
             .by_uid(class)
             .map(|e| format!(" ({})", e.name))
             .unwrap_or_default();
+        if obj.meta().media_storage_sop_class_uid().trim_end_matches(['\0', ' '])
+            == "1.2.840.10008.1.3.10"
+        {
+            return Err(IoError::data(
+                path,
+                "DICOM",
+                "not an image: a DICOMDIR (an index of the files of a study): name the folder of one series",
+            ));
+        }
         let what = if class.is_empty() {
             "an object without a SOP Class UID".to_string()
         } else {
@@ -283,8 +401,15 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
             .or(float(&obj, tags::SLICE_THICKNESS))
             .filter(|s| s.is_finite() && *s > 0.0),
         per_frame_positions: false,
-        modality_lut: obj.element_opt(tags::MODALITY_LUT_SEQUENCE).ok().flatten().is_some(),
+        notes: Vec::new(),
+        modality_lut: None,
+        lut_and_rescale: false,
     };
+    let mut meta = meta;
+    meta.modality_lut = modality_lut(path, &obj, meta.signed)?.map(Arc::new);
+    meta.lut_and_rescale = meta.modality_lut.is_some()
+        && (element(&obj, tags::RESCALE_SLOPE).is_some()
+            || element(&obj, tags::RESCALE_INTERCEPT).is_some());
     let instance =
         element(&obj, tags::INSTANCE_NUMBER).and_then(|e| e.to_int::<i64>().ok()).unwrap_or(0);
     let rescale = |o: &InMemDicomObject| -> (f64, f64) {
@@ -304,13 +429,23 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
         Some(items) if !items.is_empty() => {
             // Enhanced multi-frame: position, orientation, spacing and rescale per frame,
             // falling back to the shared functional groups.
-            if items.len() != frames as usize {
+            // One item per frame (PS3.3 C.7.6.16.1). More items than frames (pydicom's
+            // liver_1frame.dcm: 3 items, 1 frame) are read as pydicom and GDCM read them:
+            // the first Number of Frames items, with a warning; fewer is refused.
+            if items.len() < frames as usize {
                 return Err(IoError::header(
                     path,
                     "PerFrameFunctionalGroupsSequence",
-                    format!("has {} items for {frames} frames", items.len()),
+                    format!("has {} items for {frames} frames (one per frame needed)", items.len()),
                 ));
             }
+            if items.len() > frames as usize {
+                meta.notes.push(format!(
+                    "PerFrameFunctionalGroupsSequence has {} items for {frames} frames: the first {frames} are read",
+                    items.len()
+                ));
+            }
+            let items = &items[..frames as usize];
             for (f, it) in items.iter().enumerate() {
                 let groups = [Some(it), shared];
                 let transform = groups
@@ -348,7 +483,6 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
                     instance: instance.saturating_mul(1 << 20).saturating_add(f as i64),
                 });
             }
-            let mut meta = meta;
             meta.per_frame_positions = slices.iter().all(|s| s.position.is_some());
             if meta.slice_step.is_none() {
                 meta.slice_step = grouped(
@@ -390,7 +524,6 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
                     instance: instance.saturating_mul(1 << 20).saturating_add(f as i64),
                 });
             }
-            let mut meta = meta;
             let offsets = floats(&obj, tags::GRID_FRAME_OFFSET_VECTOR).filter(|o| {
                 frames > 1 && o.len() == frames as usize && o.iter().all(|v| v.is_finite())
             });
@@ -420,8 +553,24 @@ pub(crate) fn read_meta(index: usize, path: &Path) -> Result<(FileMeta, Vec<Slic
     }
 }
 
-/// The slice normal: row cosines × column cosines.
+/// The slice normal: row cosines × column cosines, scaled to unit length (the cosines of a
+/// file are rounded, so their cross product is not quite a unit vector).
 pub(crate) fn cross(o: &[f64; 6]) -> [f64; 3] {
     let (r, c) = ([o[0], o[1], o[2]], [o[3], o[4], o[5]]);
-    [r[1] * c[2] - r[2] * c[1], r[2] * c[0] - r[0] * c[2], r[0] * c[1] - r[1] * c[0]]
+    unit(cross3(r, c))
+}
+
+/// `a` × `b`.
+pub(crate) fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// `v` scaled to unit length (`v` itself when it is zero).
+pub(crate) fn unit(v: [f64; 3]) -> [f64; 3] {
+    let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if n > 0.0 {
+        v.map(|x| x / n)
+    } else {
+        v
+    }
 }

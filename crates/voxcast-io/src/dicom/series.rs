@@ -10,7 +10,9 @@ use voxcast::volume::{Geometry, VoxelData};
 use voxcast::Volume;
 
 use super::jpeg::{decode_jpeg, JPEG_EXTENDED};
-use super::meta::{cross, is_dicom_file, read_meta, FileMeta, SliceMeta};
+use super::meta::{
+    cross, cross3, is_dicom_file, read_meta, read_meta_lenient, unit, FileMeta, SliceMeta,
+};
 use super::rle::{decode_rle, RLE_LOSSLESS};
 use super::{FrameShape, FORMAT, SPACE};
 use crate::contain::contained;
@@ -59,22 +61,23 @@ const TRANSFER_SYNTAXES: &[(&str, &str)] = &[
     ("1.2.840.10008.1.2.5", "RLE lossless"),
 ];
 
-/// The DICOM files named by `inputs`: folders (their DICOM files, sorted by name) and files.
-fn collect_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, IoError> {
+/// The DICOM files named by `inputs`: folders (their DICOM files, sorted by name, but no
+/// DICOMDIR) and files, each with whether it was found in a folder.
+fn collect_files(inputs: &[PathBuf]) -> Result<Vec<(PathBuf, bool)>, IoError> {
     let mut files = Vec::new();
     for input in inputs {
         if input.is_dir() {
             let mut found = Vec::new();
             for entry in std::fs::read_dir(input).map_err(|e| IoError::os(input, e))? {
                 let path = entry.map_err(|e| IoError::os(input, e))?.path();
-                if path.is_file() && is_dicom_file(&path) {
-                    found.push(path);
+                if path.is_file() && is_dicom_file(&path) && !crate::open::is_dicomdir(&path) {
+                    found.push((path, true));
                 }
             }
             found.sort();
             files.extend(found);
         } else if is_dicom_file(input) {
-            files.push(input.clone());
+            files.push((input.clone(), false));
         } else {
             return Err(IoError::header(
                 input,
@@ -94,23 +97,59 @@ fn collect_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, IoError> {
     Ok(files)
 }
 
-/// Reads the attributes of every file.
-fn scan(inputs: &[PathBuf]) -> Result<(Vec<FileMeta>, Vec<SliceMeta>), IoError> {
+/// The files of a folder read.
+struct Scan {
+    /// The readable files' attributes.
+    metas: Vec<FileMeta>,
+    /// Their slices.
+    slices: Vec<SliceMeta>,
+    /// Files of a folder whose attributes were read but whose pixel data is damaged: their
+    /// Series Instance UID and the damage.
+    damaged: Vec<(String, IoError)>,
+    /// Files of a folder that could not be read (damaged before their pixel data, or not
+    /// images: RT Plan, SR, …).
+    skipped: Vec<IoError>,
+}
+
+/// Reads the attributes of every file. A file named on its own must read; a file found in
+/// a folder that does not is set aside ([`Scan::damaged`], [`Scan::skipped`]), as a DICOM
+/// browser imports what it can, unless no file of the folder reads (then the first error).
+fn scan(inputs: &[PathBuf]) -> Result<Scan, IoError> {
     let files = collect_files(inputs)?;
-    let mut metas = Vec::with_capacity(files.len());
-    let mut slices = Vec::new();
-    for (i, f) in files.iter().enumerate() {
-        let (m, s) = read_meta(i, f)?;
-        metas.push(m);
-        slices.extend(s);
+    let mut scan =
+        Scan { metas: Vec::new(), slices: Vec::new(), damaged: Vec::new(), skipped: Vec::new() };
+    for (f, in_folder) in &files {
+        let index = scan.metas.len();
+        if !in_folder {
+            let (m, s) = read_meta(index, f)?;
+            scan.metas.push(m);
+            scan.slices.extend(s);
+            continue;
+        }
+        match read_meta_lenient(index, f) {
+            Ok((m, s, None)) => {
+                scan.metas.push(m);
+                scan.slices.extend(s);
+            }
+            Ok((m, _, Some(damage))) => scan.damaged.push((m.series, damage)),
+            Err(e) => scan.skipped.push(e),
+        }
     }
-    Ok((metas, slices))
+    if scan.metas.is_empty() {
+        if !scan.damaged.is_empty() {
+            return Err(scan.damaged.swap_remove(0).1);
+        }
+        if !scan.skipped.is_empty() {
+            return Err(scan.skipped.swap_remove(0));
+        }
+    }
+    Ok(scan)
 }
 
 /// The series among `inputs` (folders or files), in the order of their UIDs.
 pub fn list_series(inputs: &[PathBuf]) -> Result<Vec<SeriesInfo>, IoError> {
-    let (metas, slices) = scan(inputs)?;
-    Ok(group(&metas, &slices))
+    let scan = scan(inputs)?;
+    Ok(group(&scan.metas, &scan.slices))
 }
 
 fn group(metas: &[FileMeta], slices: &[SliceMeta]) -> Vec<SeriesInfo> {
@@ -134,6 +173,10 @@ fn group(metas: &[FileMeta], slices: &[SliceMeta]) -> Vec<SeriesInfo> {
     series.into_values().collect()
 }
 
+/// How many files of a folder that could not be read are named in warnings (the rest are
+/// counted).
+const SKIPPED_SHOWN: usize = 3;
+
 /// Reads one series of `inputs` (folders or files) as a volume.
 pub fn read_dicom_series(
     inputs: &[PathBuf],
@@ -141,8 +184,11 @@ pub fn read_dicom_series(
     limits: &Limits,
 ) -> Result<Opened, IoError> {
     let at = inputs.first().cloned().unwrap_or_default();
-    let (metas, slices) = scan(inputs)?;
+    let Scan { metas, slices, mut damaged, skipped } = scan(inputs)?;
     let found = group(&metas, &slices);
+    if let Some(i) = damaged.iter().position(|(s, _)| options.series.as_ref() == Some(s)) {
+        return Err(damaged.swap_remove(i).1);
+    }
     let uid = match (&options.series, found.as_slice()) {
         (Some(uid), _) => {
             if !found.iter().any(|s| &s.uid == uid) {
@@ -163,6 +209,10 @@ pub fn read_dicom_series(
             })
         }
     };
+    // A file of the series whose pixel data is damaged fails the series, naming it.
+    if let Some(i) = damaged.iter().position(|(s, _)| *s == uid) {
+        return Err(damaged.swap_remove(i).1);
+    }
     let mut slices: Vec<SliceMeta> =
         slices.into_iter().filter(|s| metas[s.file].series == uid).collect();
     let first = &metas[slices[0].file];
@@ -170,8 +220,24 @@ pub fn read_dicom_series(
     let mut warnings = Vec::new();
     let (geometry, order_warnings) = order_and_geometry(&at, first, &mut slices)?;
     warnings.extend(order_warnings);
-    if first.modality_lut {
-        warnings.push("a Modality LUT Sequence is given but not applied: the stored values (with any Rescale Slope/Intercept) are read".into());
+    let unread: Vec<&IoError> = skipped.iter().chain(damaged.iter().map(|(_, e)| e)).collect();
+    warnings.extend(unread.iter().take(SKIPPED_SHOWN).map(|e| format!("skipped {e}")));
+    if unread.len() > SKIPPED_SHOWN {
+        warnings.push(format!(
+            "skipped {} more files of the folder that could not be read",
+            unread.len() - SKIPPED_SHOWN
+        ));
+    }
+    let mut files: Vec<usize> = slices.iter().map(|s| s.file).collect();
+    files.dedup();
+    for m in files.iter().map(|&f| &metas[f]) {
+        warnings.extend(m.notes.iter().map(|n| format!("{}: {n}", m.path.display())));
+    }
+    if let Some(m) = slices.iter().map(|s| &metas[s.file]).find(|m| m.lut_and_rescale) {
+        warnings.push(format!(
+            "{}: both a Modality LUT Sequence and Rescale Slope/Intercept (mutually exclusive, PS3.3 C.11.1): the LUT is applied",
+            m.path.display()
+        ));
     }
     if first.photometric == "MONOCHROME1" {
         warnings.push("MONOCHROME1: the values are kept as stored (higher values display darker in DICOM viewers)".into());
@@ -216,6 +282,14 @@ fn check_consistent(metas: &[FileMeta], slices: &[SliceMeta]) -> Result<(), IoEr
                 "SamplesPerPixel",
                 m.samples.to_string(),
                 "grey images (1 sample) are read",
+            ));
+        }
+        if m.photometric == "PALETTE COLOR" {
+            return Err(IoError::unsupported_field(
+                p,
+                "PhotometricInterpretation",
+                &m.photometric,
+                "colour through a palette; voxcast reads grey images",
             ));
         }
         if ![8, 16, 32].contains(&m.bits_allocated) {
@@ -322,6 +396,7 @@ fn order_and_geometry(
             }
         }
     }
+    let orientation = orthonormal(at, orientation, &mut warnings)?;
     let normal = cross(&orientation);
     let project = |p: &[f64; 3]| p[0] * normal[0] + p[1] * normal[1] + p[2] * normal[2];
     let n = slices.len();
@@ -378,6 +453,51 @@ fn order_and_geometry(
         .with_origin(origin)
         .map_err(|e| bad("ImagePositionPatient", e))?;
     Ok((g, warnings))
+}
+
+/// How far the squared length of a cosine vector may be from 1, and their dot product from
+/// 0, for them to count as rounded unit vectors (GDCM's `DirectionCosines::IsValid`).
+const COSINE_TOLERANCE: f64 = 1e-3;
+
+/// The row and column cosines `o` made orthonormal, as ITK's GDCMImageIO does after GDCM's
+/// check: normal = unit(row × column), row = unit(column × normal), column = normal × row
+/// (the column keeps its direction; the row loses any part along it). Cosines within
+/// [`COSINE_TOLERANCE`] of unit length are rounding and are fixed silently; longer or shorter
+/// ones are scaled to unit length with a warning (GDCM: "DirectionCosines was not
+/// normalized. Fixed"). Row and column not perpendicular after that, or a zero vector, are
+/// refused: GDCM falls back to axial cosines there, which would place the volume wrongly.
+fn orthonormal(at: &Path, o: [f64; 6], warnings: &mut Vec<String>) -> Result<[f64; 6], IoError> {
+    let (row, column) = ([o[0], o[1], o[2]], [o[3], o[4], o[5]]);
+    let length = |v: [f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let (lr, lc) = (length(row), length(column));
+    if lr == 0.0 || lc == 0.0 {
+        return Err(IoError::header(
+            at,
+            "ImageOrientationPatient",
+            format!("{o:?} has a zero vector"),
+        ));
+    }
+    let (row, column) = (unit(row), unit(column));
+    let dot: f64 = (0..3).map(|i| row[i] * column[i]).sum();
+    if dot.abs() >= COSINE_TOLERANCE {
+        return Err(IoError::header(
+            at,
+            "ImageOrientationPatient",
+            format!(
+                "{o:?}: the row and column cosines are not perpendicular (they meet at {:.2}°)",
+                dot.clamp(-1.0, 1.0).acos().to_degrees()
+            ),
+        ));
+    }
+    if (lr * lr - 1.0).abs() >= COSINE_TOLERANCE || (lc * lc - 1.0).abs() >= COSINE_TOLERANCE {
+        warnings.push(format!(
+            "ImageOrientationPatient {o:?}: cosine vectors of length {lr:.4} and {lc:.4} scaled to unit length"
+        ));
+    }
+    let normal = unit(cross3(row, column));
+    let row = unit(cross3(column, normal));
+    let column = cross3(normal, row);
+    Ok([row[0], row[1], row[2], column[0], column[1], column[2]])
 }
 
 /// Warns when the steps between sorted slice positions `d` are not all `mean`.
@@ -513,10 +633,26 @@ fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<V
         push_masked(&mut bytes, frame, container, shift, bits, first.signed);
     }
     drop(cached);
+    if slices.iter().any(|s| metas[s.file].modality_lut.is_some()) {
+        // A Modality LUT (PS3.3 C.11.1) instead of the rescale, per file.
+        return Ok(from_real(|| {
+            bytes.chunks_exact(frame_len).zip(slices).flat_map(move |(chunk, s)| {
+                let lut = metas[s.file].modality_lut.as_deref();
+                let (slope, inter) = s.rescale;
+                let rescaled = !identity_rescale(&s.rescale);
+                chunk.chunks_exact(container).map(move |c| {
+                    let v = sample(c, ty);
+                    match lut {
+                        Some(lut) => lut.apply(v),
+                        None if rescaled => v * slope + inter,
+                        None => v,
+                    }
+                })
+            })
+        }));
+    }
     let rescales: Vec<(f64, f64)> = slices.iter().map(|s| s.rescale).collect();
-    let identity =
-        |r: &(f64, f64)| *r == (1.0, 0.0) || r.0 == 0.0 || !r.0.is_finite() || !r.1.is_finite();
-    if rescales.iter().all(identity) {
+    if rescales.iter().all(identity_rescale) {
         return Ok(decode_scalars(&bytes, ty, Endian::Little));
     }
     if rescales.iter().all(|r| *r == rescales[0]) {
@@ -530,6 +666,11 @@ fn pixels(metas: &[FileMeta], slices: &[SliceMeta], limits: &Limits) -> Result<V
             chunk.chunks_exact(container).map(move |c| sample(c, ty) * slope + inter)
         })
     }))
+}
+
+/// True when a Rescale Slope/Intercept leaves the values as stored (or is unusable).
+fn identity_rescale(r: &(f64, f64)) -> bool {
+    *r == (1.0, 0.0) || r.0 == 0.0 || !r.0.is_finite() || !r.1.is_finite()
 }
 
 /// A little-endian sample of `ty` as f64.
@@ -584,6 +725,26 @@ mod tests {
         out.clear();
         push_masked(&mut out, &0x0FFFu16.to_le_bytes(), 2, 0, 12, true);
         assert_eq!(i16::from_le_bytes([out[0], out[1]]), -1);
+    }
+
+    /// Rounded cosines (J2K_pixelrep_mismatch.dcm's 0.9272\\−0.3746, of length 1.0000125)
+    /// become unit vectors silently; far from unit ones with a warning; skew ones are refused.
+    #[test]
+    fn direction_cosines_are_made_orthonormal() {
+        let at = Path::new("x.dcm");
+        let mut w = Vec::new();
+        let o = orthonormal(at, [1.0, 0.0, 0.0, 0.0, 0.9272, -0.3746], &mut w).unwrap();
+        let len = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!((len(&o[..3]) - 1.0).abs() < 1e-15 && (len(&o[3..]) - 1.0).abs() < 1e-15);
+        // The column keeps its direction.
+        assert!((o[4] / o[5] - 0.9272 / -0.3746).abs() < 1e-12, "{o:?}");
+        assert!(w.is_empty(), "{w:?}");
+        let exact = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        assert_eq!(orthonormal(at, exact, &mut w).unwrap(), exact);
+        assert_eq!(orthonormal(at, [2.0, 0.0, 0.0, 0.0, 0.5, 0.0], &mut w).unwrap(), exact);
+        assert_eq!(w.len(), 1, "{w:?}");
+        let err = orthonormal(at, [1.0, 0.0, 0.0, 0.1, 1.0, 0.0], &mut w).unwrap_err();
+        assert!(err.to_string().contains("not perpendicular"), "{err}");
     }
 
     #[test]
