@@ -51,7 +51,9 @@ fn gzip_bomb_stops_at_the_limit() {
     let err = open_with(&p, &small_limits()).unwrap_err();
     assert!(matches!(err, IoError::LimitExceeded { .. }), "{err}");
 
-    // The header lies (a small volume): inflation stops at what it needs.
+    // The header lies (a small volume): the data holds more than its voxels, which is
+    // refused (as pynrrd refuses it), and the rest of the stream is only counted, up to the
+    // limit — never kept.
     let p = dir.join("liar.nrrd");
     let mut f = std::fs::File::create(&p).unwrap();
     f.write_all(b"NRRD0004\ntype: uchar\ndimension: 3\nsizes: 64 64 64\nencoding: gzip\n\n")
@@ -59,9 +61,9 @@ fn gzip_bomb_stops_at_the_limit() {
     f.write_all(&bomb).unwrap();
     drop(f);
     let t = Instant::now();
-    let o = open_with(&p, &small_limits()).unwrap();
-    assert_eq!(o.volume.dims(), [64, 64, 64]);
-    assert!(t.elapsed().as_secs_f64() < 2.0, "inflation did not stop at the volume's size");
+    let err = open_with(&p, &small_limits()).unwrap_err().to_string();
+    assert!(err.contains("more than") && err.contains("byte skip"), "{err}");
+    assert!(t.elapsed().as_secs_f64() < 2.0, "inflation did not stop at the limit");
 
     // Data of no stated size: the stream is cut off at the limit.
     let limits = Limits::new(1 << 40, 1 << 20);
