@@ -93,6 +93,10 @@ fn walk(w: &mut Walker, len: u64) -> Result<(), IoError> {
     // The file meta group: explicit VR little endian, group 0002 only.
     let meta = Encoding { explicit: true, big_endian: false };
     let mut syntax = String::new();
+    // The group length, and where the elements it counts begin: dicom-rs reads the meta
+    // group by it, so its elements must end exactly there (or the data set is read from
+    // the wrong byte, and its lengths are garbage).
+    let mut group: Option<(u64, u64)> = None;
     loop {
         if w.pos + 4 > len {
             return Err(w.truncated("the file meta group"));
@@ -107,12 +111,25 @@ fn walk(w: &mut Walker, len: u64) -> Result<(), IoError> {
             return Err(w.bad(t, "has an undefined length in the file meta group"));
         }
         w.fits(t, length, len)?;
-        if t == (0x0002, 0x0010) && vr == VR::UI && length <= 64 {
+        if t == (0x0002, 0x0000) && vr == VR::UL && length == 4 && group.is_none() {
+            let mut value = [0u8; 4];
+            w.read_exact(&mut value, "the file meta group length")?;
+            group = Some((u32::from_le_bytes(value) as u64, w.pos));
+        } else if t == (0x0002, 0x0010) && vr == VR::UI && length <= 64 {
             let mut value = vec![0u8; length as usize];
             w.read_exact(&mut value, "the transfer syntax")?;
             syntax = String::from_utf8_lossy(&value).trim_matches(['\0', ' ']).to_string();
         } else {
             w.skip(length as u64)?;
+        }
+    }
+    if let Some((stated, start)) = group {
+        let found = w.pos - start;
+        if found != stated {
+            return Err(w.bad(
+                (0x0002, 0x0000),
+                &format!("(File Meta Information Group Length) says {stated} bytes, but the group's elements take {found}: the meta group is damaged"),
+            ));
         }
     }
     let encoding = match syntax.as_str() {
@@ -400,6 +417,29 @@ mod tests {
         out.extend_from_slice(&(value.len() as u16).to_le_bytes());
         out.extend_from_slice(value);
         out
+    }
+
+    /// Found by fuzzing (fuzz/regressions/dicom/meta-group-length-mismatch.dcm): a meta
+    /// group whose stated length runs past its elements into the data set; dicom-rs read
+    /// the data set from that byte, and a garbage UL length took 3 GB.
+    #[test]
+    fn a_meta_group_length_that_disagrees_with_its_elements_is_refused() {
+        let uid = explicit((0x0002, 0x0010), b"UI", b"1.2.840.10008.1.2\0");
+        for (stated, ok) in [(uid.len() as u32, true), (uid.len() as u32 + 8, false)] {
+            let mut bytes = vec![0u8; 128];
+            bytes.extend_from_slice(b"DICM");
+            bytes.extend_from_slice(&explicit((0x0002, 0x0000), b"UL", &stated.to_le_bytes()));
+            bytes.extend_from_slice(&uid);
+            // Implicit VR little endian: tag, 4-byte length.
+            bytes.extend_from_slice(&[0x08, 0x00, 0x60, 0x00, 2, 0, 0, 0, b'C', b'T']);
+            let result = check("group-length.dcm", &bytes);
+            if ok {
+                result.unwrap();
+            } else {
+                let err = result.unwrap_err().to_string();
+                assert!(err.contains("Group Length") && err.contains("damaged"), "{err}");
+            }
+        }
     }
 
     fn check(name: &str, bytes: &[u8]) -> Result<(), IoError> {
