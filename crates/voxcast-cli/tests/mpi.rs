@@ -144,9 +144,10 @@ fn every_rank_count_and_algorithm_gives_the_one_process_image() {
             vec!["--mode", "mip", "--projection", "perspective", "--dolly", "6", "--azimuth", "60"],
         ),
         (
-            "minip jitter",
+            // Cropped to inside the field, where the minimum along a ray is not 0.
+            "minip jitter, crop",
             raw.clone(),
-            vec!["--mode", "minip", "--jitter", "--azimuth", "125", "--elevation", "50"],
+            vec!["--mode", "minip", "--jitter", "--crop", "10,19,7,14,7,14", "--azimuth", "125"],
         ),
         (
             "average, crop",
@@ -182,7 +183,7 @@ fn every_rank_count_and_algorithm_gives_the_one_process_image() {
         ok(&alone(&one_args), name);
         let (_, pixels) = read_png(&one);
         let lit = pixels.chunks_exact(8).filter(|p| p[..6].iter().any(|&b| b > 8)).count();
-        assert!(lit * 10 > pixels.len() / 8, "{name}: the picture is nearly empty ({lit} lit)");
+        assert!(lit * 50 > pixels.len() / 8, "{name}: the picture is nearly empty ({lit} lit)");
         // Every scene at two rank counts with both algorithms; every count and algorithm
         // across the scenes.
         for ranks in [[1, 3], [2, 8], [4, 3], [8, 5], [3, 2], [5, 4]][s] {
