@@ -23,6 +23,42 @@ use voxcast::{with_voxels, Volume};
 use crate::raw::{decode, Endian, RawOptions};
 use crate::IoError;
 
+/// Voxels that can be read a box at a time: a raw file ([`RawBricks`]), a level of a Zarr
+/// pyramid ([`crate::zarr::LevelRegions`]), a volume in memory.
+pub trait Regions: Sync {
+    /// The grid.
+    fn geometry(&self) -> &Geometry;
+    /// The voxel type.
+    fn voxel_type(&self) -> VoxelType;
+    /// The voxels of `region` (half-open per axis, inside the dims) as a volume placed where
+    /// they lie in the grid.
+    fn read_region(&self, region: &[Range<usize>; 3]) -> Result<Volume, IoError>;
+}
+
+impl Regions for RawBricks {
+    fn geometry(&self) -> &Geometry {
+        RawBricks::geometry(self)
+    }
+    fn voxel_type(&self) -> VoxelType {
+        RawBricks::voxel_type(self)
+    }
+    fn read_region(&self, region: &[Range<usize>; 3]) -> Result<Volume, IoError> {
+        RawBricks::read_region(self, region)
+    }
+}
+
+impl Regions for Volume {
+    fn geometry(&self) -> &Geometry {
+        Volume::geometry(self)
+    }
+    fn voxel_type(&self) -> VoxelType {
+        Volume::voxel_type(self)
+    }
+    fn read_region(&self, region: &[Range<usize>; 3]) -> Result<Volume, IoError> {
+        Ok(self.region(region)?)
+    }
+}
+
 /// A raw file whose voxels are read a box at a time.
 #[derive(Debug)]
 pub struct RawBricks {

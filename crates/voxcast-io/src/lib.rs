@@ -17,6 +17,7 @@
 //! | NRRD (`.nrrd`, `.nhdr`; NRRD0001–0005; raw, ascii, hex, gzip, bzip2) | [`nrrd`] | [`nrrd::write_nrrd`] (raw, gzip) |
 //! | MetaImage (`.mha`, `.mhd`; raw, ascii, zlib) | [`metaimage`] | — |
 //! | VTK legacy `.vtk` STRUCTURED_POINTS, XML `.vti` ImageData (zlib, LZ4) | [`vtk`] | — |
+//! | OME-Zarr 0.4/0.5 and plain Zarr v2/v3 arrays (gzip, zstd, blosc, sharding; any level, any box) | [`zarr`] | [`zarr::write_pyramid`] (0.5, v3) |
 //!
 //! Types a format stores that voxcast does not keep natively (int8, int32, uint32, int64,
 //! uint64, double) convert by one rule, in [`scalar`]: the smallest native type that holds
@@ -44,6 +45,7 @@ pub mod raw;
 pub mod scalar;
 pub mod tiff;
 pub mod vtk;
+pub mod zarr;
 
 pub use error::IoError;
 pub use limits::Limits;

@@ -46,6 +46,11 @@ pub fn open(input: &str, raw: &RawOptions, limits: &Limits) -> Result<Opened, Io
     if !path.exists() {
         return Err(IoError::os(path, std::io::Error::from(std::io::ErrorKind::NotFound)));
     }
+    if crate::zarr::is_zarr(path) {
+        let selection =
+            crate::zarr::Selection { level: raw.level, channel: raw.channel, frame: raw.frame };
+        return crate::zarr::read_zarr(path, &selection, limits);
+    }
     if path.is_dir() {
         return open_folder(path, raw, limits);
     }

@@ -74,6 +74,10 @@ pub struct RawOptions {
     pub frame: Option<usize>,
     /// The Series Instance UID to read from a DICOM folder (needed when it holds several).
     pub series: Option<String>,
+    /// The channel of a multi-channel store (OME-Zarr), from 0 (default 0).
+    pub channel: Option<usize>,
+    /// The level of a multiscale store (OME-Zarr), from 0, the finest (default 0).
+    pub level: Option<usize>,
 }
 
 impl RawOptions {

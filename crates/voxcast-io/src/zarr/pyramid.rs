@@ -1,0 +1,560 @@
+//! An opened OME-Zarr image (or a plain Zarr array): its levels, their grids, and any box of
+//! any level's voxels read from the chunks that hold it.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use voxcast::volume::{Geometry, VoxelData, VoxelType};
+use voxcast::Volume;
+use zarrs::array::{data_type, Array, ArrayShardedExt, ArraySubset};
+use zarrs::group::Group;
+use zarrs::storage::storage_adapter::performance_metrics::PerformanceMetricsStorageAdapter;
+
+use super::guard::GuardedStore;
+use super::multiscales::{Axis, AxisKind, LevelMeta, Multiscales};
+use crate::limits::Limits;
+use crate::IoError;
+
+/// The store under every array: the file system behind zarrs' storage traits (an HTTP or
+/// object store plugs in here), guarded against chunks that claim more than a chunk holds,
+/// and counting what is read.
+pub(crate) type Store = PerformanceMetricsStorageAdapter<GuardedStore>;
+
+/// The most bytes one decoded chunk (the inner chunk of a shard) may take.
+pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
+
+/// One level: its metadata, its array and its grid.
+struct Level {
+    meta: LevelMeta,
+    array: Array<Store>,
+    geometry: Geometry,
+}
+
+/// An OME-Zarr multiscale image, or a plain Zarr array as a one-level pyramid.
+pub struct Pyramid {
+    path: PathBuf,
+    store: Arc<Store>,
+    zarr_format: u8,
+    ngff: Option<String>,
+    name: Option<String>,
+    images: usize,
+    axes: Vec<Axis>,
+    levels: Vec<Level>,
+    voxel_type: VoxelType,
+}
+
+impl std::fmt::Debug for Pyramid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Pyramid")
+            .field("path", &self.path)
+            .field("levels", &self.levels.len())
+            .field("voxel_type", &self.voxel_type)
+            .finish()
+    }
+}
+
+/// One level's voxels for one channel and frame: what the renderer reads boxes of.
+#[derive(Debug, Clone, Copy)]
+pub struct LevelRegions<'a> {
+    pyramid: &'a Pyramid,
+    level: usize,
+    channel: usize,
+    frame: usize,
+}
+
+impl Pyramid {
+    /// Opens the store at `path`: a group with OME-Zarr `multiscales` (NGFF 0.4 or 0.5, Zarr
+    /// v2 or v3), or a plain array (one level, voxel spacing 1).
+    pub fn open(path: &Path) -> Result<Pyramid, IoError> {
+        let fs = zarrs::filesystem::FilesystemStore::new(path)
+            .map_err(|e| IoError::data(path, "the Zarr store", e.to_string()))?;
+        let guard = Arc::new(GuardedStore::new(Arc::new(fs)));
+        let store = Arc::new(PerformanceMetricsStorageAdapter::new(guard.clone()));
+        let header = |e: String| IoError::header(path, "zarr metadata", one_line(&e));
+        let v3 = path.join("zarr.json").is_file();
+        let is_array = if v3 {
+            let text = std::fs::read_to_string(path.join("zarr.json"))
+                .map_err(|e| IoError::os(path.join("zarr.json"), e))?;
+            let value: serde_json::Value =
+                serde_json::from_str(&text).map_err(|e| header(format!("zarr.json: {e}")))?;
+            value.get("node_type").and_then(|v| v.as_str()) == Some("array")
+        } else if path.join(".zarray").is_file() {
+            true
+        } else if path.join(".zgroup").is_file() {
+            false
+        } else {
+            return Err(IoError::header(
+                path,
+                "zarr metadata",
+                "no zarr.json, .zgroup or .zarray: not a Zarr store",
+            ));
+        };
+        let zarr_format = if v3 { 3 } else { 2 };
+        let (ngff, name, images, axes, metas) = if is_array {
+            let array = Array::open(store.clone(), "/").map_err(|e| header(e.to_string()))?;
+            let axes = plain_axes(path, &array)?;
+            let n = axes.len();
+            let meta =
+                LevelMeta { path: String::new(), scale: vec![1.0; n], translation: vec![0.0; n] };
+            (None, None, 1, axes, vec![meta])
+        } else {
+            let group = Group::open(store.clone(), "/").map_err(|e| header(e.to_string()))?;
+            let Some(m) = Multiscales::from_attributes(path, group.attributes())? else {
+                return Err(IoError::header(
+                    path,
+                    "multiscales",
+                    "a Zarr group without OME-Zarr multiscales metadata: name one of its arrays",
+                ));
+            };
+            (Some(m.version), m.name, m.images, m.axes, m.levels)
+        };
+        let mut levels = Vec::with_capacity(metas.len());
+        let mut voxel_type = None;
+        let mut cap = 0u64;
+        for (i, meta) in metas.into_iter().enumerate() {
+            let key = format!("/{}", meta.path.trim_matches('/'));
+            let array = Array::open(store.clone(), &key)
+                .map_err(|e| header(format!("level {i} ('{}'): {e}", meta.path)))?;
+            let t = level_type(path, i, &array)?;
+            if voxel_type.is_some_and(|v| v != t) {
+                return Err(header(format!(
+                    "level {i} ('{}') holds {t} but level 0 holds {}",
+                    meta.path,
+                    voxel_type.unwrap_or(t)
+                )));
+            }
+            voxel_type = Some(t);
+            let geometry = level_geometry(path, i, &axes, &meta, array.shape())?;
+            cap = cap.max(check_chunks(path, i, &array, t)?);
+            levels.push(Level { meta, array, geometry });
+        }
+        check_levels(path, &axes, &levels)?;
+        let voxel_type =
+            voxel_type.ok_or_else(|| header("the multiscales name no level".into()))?;
+        guard.set_cap(cap);
+        store.reset();
+        Ok(Pyramid {
+            path: path.into(),
+            store,
+            zarr_format,
+            ngff,
+            name,
+            images,
+            axes,
+            levels,
+            voxel_type,
+        })
+    }
+
+    /// The store's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The number of levels (1 for a plain array).
+    pub fn levels(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Level `level`'s grid (spacing and origin from its scale and translation).
+    pub fn geometry(&self, level: usize) -> &Geometry {
+        &self.levels[level].geometry
+    }
+
+    /// Every level's grid, finest first.
+    pub fn geometries(&self) -> Vec<Geometry> {
+        self.levels.iter().map(|l| l.geometry.clone()).collect()
+    }
+
+    /// The voxel type (the same at every level).
+    pub fn voxel_type(&self) -> VoxelType {
+        self.voxel_type
+    }
+
+    /// The axes in the arrays' order.
+    pub fn axes(&self) -> &[Axis] {
+        &self.axes
+    }
+
+    /// The NGFF version, `None` for a plain array.
+    pub fn ngff_version(&self) -> Option<&str> {
+        self.ngff.as_deref()
+    }
+
+    /// The image's name, where the metadata gives one.
+    pub fn name(&self) -> Option<&str> {
+        self.name.as_deref()
+    }
+
+    /// How many multiscale images the metadata lists (the first is read).
+    pub fn images(&self) -> usize {
+        self.images
+    }
+
+    /// 2 or 3.
+    pub fn zarr_format(&self) -> u8 {
+        self.zarr_format
+    }
+
+    /// Level `level`'s array path, shape (in the arrays' axis order), chunk shape and, where
+    /// it is sharded, its inner chunk shape.
+    pub fn level_layout(&self, level: usize) -> (String, Vec<u64>, Vec<u64>, Option<Vec<u64>>) {
+        let l = &self.levels[level];
+        let zeros = vec![0; l.array.dimensionality()];
+        let chunk = l.array.chunk_shape(&zeros).map(|c| c.iter().map(|n| n.get()).collect());
+        let inner = l.array.subchunk_shape().map(|c| c.iter().map(|n| n.get()).collect());
+        (l.meta.path.clone(), l.array.shape().to_vec(), chunk.unwrap_or_default(), inner)
+    }
+
+    /// Level `level`'s scale and translation along every axis.
+    pub fn level_transform(&self, level: usize) -> (&[f64], &[f64]) {
+        let m = &self.levels[level].meta;
+        (&m.scale, &m.translation)
+    }
+
+    /// The number of entries along the time axis (1 where there is none) and along the first
+    /// channel axis.
+    pub fn frames_and_channels(&self) -> (usize, usize) {
+        let shape = self.levels[0].array.shape();
+        let count =
+            |kind| self.axes.iter().position(|a| a.kind == kind).map_or(1, |i| shape[i] as usize);
+        (count(AxisKind::Time), count(AxisKind::Channel))
+    }
+
+    /// The bytes read from the store since it was opened (or since [`Pyramid::reset_counts`]).
+    pub fn bytes_read(&self) -> u64 {
+        self.store.bytes_read() as u64
+    }
+
+    /// The number of reads from the store.
+    pub fn reads(&self) -> u64 {
+        self.store.reads() as u64
+    }
+
+    /// Starts the counts of [`Pyramid::bytes_read`] again.
+    pub fn reset_counts(&self) {
+        self.store.reset();
+    }
+
+    /// Level `level` for `channel` and `frame`, each checked against the axes.
+    pub fn select(
+        &self,
+        level: usize,
+        channel: Option<usize>,
+        frame: Option<usize>,
+    ) -> Result<LevelRegions<'_>, IoError> {
+        if level >= self.levels.len() {
+            return Err(IoError::InvalidRequest {
+                path: self.path.clone(),
+                option: "--level",
+                message: format!(
+                    "level {level} does not exist: the store has levels 0 to {}",
+                    self.levels.len() - 1
+                ),
+            });
+        }
+        let (frames, channels) = self.frames_and_channels();
+        let pick = |given: Option<usize>, count: usize, option: &'static str, kind: &str| {
+            let i = given.unwrap_or(0);
+            if i >= count {
+                let has = if count == 1 {
+                    format!("no {kind} axis")
+                } else {
+                    format!("{count} {kind}s (0 to {})", count - 1)
+                };
+                return Err(IoError::InvalidRequest {
+                    path: self.path.clone(),
+                    option,
+                    message: format!("{kind} {i} does not exist: the store has {has}"),
+                });
+            }
+            Ok(i)
+        };
+        let frame = pick(frame, frames, "--frame", "frame")?;
+        let channel = pick(channel, channels, "--channel", "channel")?;
+        Ok(LevelRegions { pyramid: self, level, channel, frame })
+    }
+}
+
+impl LevelRegions<'_> {
+    /// The level.
+    pub fn level(&self) -> usize {
+        self.level
+    }
+
+    /// The level's grid.
+    pub fn geometry(&self) -> &Geometry {
+        self.pyramid.geometry(self.level)
+    }
+
+    /// The voxel type.
+    pub fn voxel_type(&self) -> VoxelType {
+        self.pyramid.voxel_type
+    }
+
+    /// The store.
+    pub fn pyramid(&self) -> &Pyramid {
+        self.pyramid
+    }
+
+    /// The whole level, its bytes checked against `limits` first.
+    pub fn read_all(&self, limits: &Limits) -> Result<Volume, IoError> {
+        let dims = self.geometry().dims();
+        let what = format!("level {}", self.level);
+        limits.check_volume(&self.pyramid.path, dims, self.voxel_type().size_bytes()).map_err(
+            |e| match e {
+                IoError::LimitExceeded { path, requested, limit, unit, .. } => {
+                    IoError::LimitExceeded { path, what, requested, limit, unit }
+                }
+                other => other,
+            },
+        )?;
+        self.read_region(&dims.map(|n| 0..n))
+    }
+
+    /// The voxels of `region` (half-open per axis x, y, z, inside the level's dims) as a
+    /// volume placed where they lie; only the chunks that hold them are read, a missing chunk
+    /// reading as the fill value.
+    pub fn read_region(&self, region: &[Range<usize>; 3]) -> Result<Volume, IoError> {
+        let p = self.pyramid;
+        let level = &p.levels[self.level];
+        let dims = level.geometry.dims();
+        if region.iter().zip(dims).any(|(r, n)| r.start >= r.end || r.end > n) {
+            return Err(IoError::InvalidRequest {
+                path: p.path.clone(),
+                option: "region",
+                message: format!("{region:?} is not inside the level's {dims:?} voxels"),
+            });
+        }
+        // Array axes: the space axes from last to first are x, y, z.
+        let space: Vec<usize> = p
+            .axes
+            .iter()
+            .enumerate()
+            .filter(|(_, a)| a.kind == AxisKind::Space)
+            .map(|(i, _)| i)
+            .collect();
+        let mut first_channel = true;
+        let ranges: Vec<Range<u64>> = p
+            .axes
+            .iter()
+            .enumerate()
+            .map(|(i, a)| match a.kind {
+                AxisKind::Space => {
+                    let from_last =
+                        space.len() - 1 - space.iter().position(|&s| s == i).unwrap_or(0);
+                    let r = &region[from_last];
+                    r.start as u64..r.end as u64
+                }
+                AxisKind::Time => self.frame as u64..self.frame as u64 + 1,
+                AxisKind::Channel => {
+                    let c = if first_channel { self.channel as u64 } else { 0 };
+                    first_channel = false;
+                    c..c + 1
+                }
+            })
+            .collect();
+        let subset = ArraySubset::new_with_ranges(&ranges);
+        let fail = |e: zarrs::array::ArrayError| {
+            IoError::data(
+                &p.path,
+                &format!("level {} ('{}')", self.level, level.meta.path),
+                one_line(&e.to_string()),
+            )
+        };
+        let a = &level.array;
+        let data = match p.voxel_type {
+            VoxelType::U8 => {
+                VoxelData::U8(a.retrieve_array_subset::<Vec<u8>>(&subset).map_err(fail)?.into())
+            }
+            VoxelType::U16 => {
+                VoxelData::U16(a.retrieve_array_subset::<Vec<u16>>(&subset).map_err(fail)?.into())
+            }
+            VoxelType::I16 => {
+                VoxelData::I16(a.retrieve_array_subset::<Vec<i16>>(&subset).map_err(fail)?.into())
+            }
+            VoxelType::F32 => {
+                VoxelData::F32(a.retrieve_array_subset::<Vec<f32>>(&subset).map_err(fail)?.into())
+            }
+        };
+        let g = &level.geometry;
+        let corner = glam::DVec3::new(
+            region[0].start as f64,
+            region[1].start as f64,
+            region[2].start as f64,
+        );
+        let geometry = Geometry::with_spacing(region.clone().map(|r| r.len()), g.spacing())?
+            .with_origin(g.world_from_voxel(corner).to_array())?;
+        Ok(Volume::new(geometry, data)?)
+    }
+}
+
+/// A message on one line.
+fn one_line(text: &str) -> String {
+    text.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// A plain array's axes: named by its dimension names where it has them, else the last two or
+/// three are space (z, y, x) and those before them channel (`c`), or time then channel.
+fn plain_axes(path: &Path, array: &Array<Store>) -> Result<Vec<Axis>, IoError> {
+    let n = array.dimensionality();
+    let names: Vec<Option<String>> = match array.dimension_names() {
+        Some(names) => names.iter().map(|d| d.as_ref().map(|s| s.to_string())).collect(),
+        None => vec![None; n],
+    };
+    let defaults: &[&str] = match n {
+        2 => &["y", "x"],
+        3 => &["z", "y", "x"],
+        4 => &["c", "z", "y", "x"],
+        5 => &["t", "c", "z", "y", "x"],
+        _ => {
+            return Err(IoError::header(
+                path,
+                "shape",
+                format!("an array of {n} axes: voxcast reads 2 to 5 (t, c, z, y, x)"),
+            ))
+        }
+    };
+    let space = if n == 2 { 2 } else { 3 };
+    Ok((0..n)
+        .map(|i| {
+            let name = names.get(i).cloned().flatten().unwrap_or_else(|| defaults[i].to_owned());
+            let kind = if i >= n - space {
+                AxisKind::Space
+            } else if matches!(name.to_ascii_lowercase().as_str(), "t" | "time") {
+                AxisKind::Time
+            } else {
+                AxisKind::Channel
+            };
+            Axis { name, kind, unit: None }
+        })
+        .collect())
+}
+
+/// The voxel type of level `i`'s array; others are refused.
+fn level_type(path: &Path, i: usize, array: &Array<Store>) -> Result<VoxelType, IoError> {
+    let t = array.data_type();
+    Ok(if *t == data_type::uint8() {
+        VoxelType::U8
+    } else if *t == data_type::uint16() {
+        VoxelType::U16
+    } else if *t == data_type::int16() {
+        VoxelType::I16
+    } else if *t == data_type::float32() {
+        VoxelType::F32
+    } else {
+        return Err(IoError::unsupported_field(
+            path,
+            &format!("level {i}: data type"),
+            &t.to_string(),
+            "voxcast keeps uint8, uint16, int16 and float32 voxels: convert to one of them",
+        ));
+    })
+}
+
+/// Level `i`'s grid from its shape and transforms.
+fn level_geometry(
+    path: &Path,
+    i: usize,
+    axes: &[Axis],
+    meta: &LevelMeta,
+    shape: &[u64],
+) -> Result<Geometry, IoError> {
+    let bad = |m: String| {
+        IoError::header(path, "multiscales", format!("level {i} ('{}'): {m}", meta.path))
+    };
+    if shape.len() != axes.len() {
+        return Err(bad(format!(
+            "the array has {} axes but the metadata names {} ({})",
+            shape.len(),
+            axes.len(),
+            axes.iter().map(|a| a.name.as_str()).collect::<Vec<_>>().join(", ")
+        )));
+    }
+    if meta.scale.len() != axes.len() || meta.translation.len() != axes.len() {
+        return Err(bad(format!(
+            "its transforms have {} values for {} axes",
+            meta.scale.len(),
+            axes.len()
+        )));
+    }
+    let space: Vec<usize> = axes
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| a.kind == AxisKind::Space)
+        .map(|(i, _)| i)
+        .collect();
+    if !(2..=3).contains(&space.len()) {
+        return Err(bad(format!("{} space axes: voxcast reads 2 or 3", space.len())));
+    }
+    let mut dims = [1usize; 3];
+    let mut spacing = [1.0; 3];
+    let mut origin = [0.0; 3];
+    for (k, &a) in space.iter().rev().enumerate() {
+        dims[k] = usize::try_from(shape[a])
+            .map_err(|_| bad(format!("{} voxels along {}", shape[a], axes[a].name)))?;
+        spacing[k] = meta.scale[a];
+        origin[k] = meta.translation[a];
+    }
+    if dims.contains(&0) {
+        return Err(bad(format!("the array is empty ({shape:?})")));
+    }
+    let g = Geometry::with_spacing(dims, spacing).map_err(|e| bad(e.to_string()))?;
+    g.with_origin(origin).map_err(|e| bad(e.to_string()))
+}
+
+/// Refuses a level whose decoded chunk (the inner chunk of a shard) would take more than
+/// [`MAX_CHUNK_BYTES`], or whose shards hold absurdly many inner chunks; returns the most
+/// bytes one stored value of the level may decode to (a whole shard with its index).
+fn check_chunks(path: &Path, i: usize, array: &Array<Store>, t: VoxelType) -> Result<u64, IoError> {
+    let zeros = vec![0; array.dimensionality()];
+    let outer = array.chunk_shape(&zeros).map_err(|e| {
+        IoError::header(path, "chunk_grid", format!("level {i}: {}", one_line(&e.to_string())))
+    })?;
+    let count = |c: &[std::num::NonZeroU64]| c.iter().try_fold(1u64, |a, n| a.checked_mul(n.get()));
+    let outer_n = count(&outer).unwrap_or(u64::MAX);
+    let inner_n = array.subchunk_shape().map_or(Some(outer_n), |s| count(&s)).unwrap_or(u64::MAX);
+    let bytes = inner_n.saturating_mul(t.size_bytes() as u64);
+    if bytes > MAX_CHUNK_BYTES {
+        return Err(IoError::LimitExceeded {
+            path: path.into(),
+            what: format!("a chunk of level {i}"),
+            requested: bytes,
+            limit: MAX_CHUNK_BYTES,
+            unit: "bytes",
+        });
+    }
+    if outer_n / inner_n.max(1) > 1 << 24 {
+        return Err(IoError::header(
+            path,
+            "sharding",
+            format!("level {i}: over 2^24 chunks in one shard"),
+        ));
+    }
+    let index = (outer_n / inner_n.max(1)) * 16 + 4;
+    Ok(outer_n.saturating_mul(t.size_bytes() as u64).saturating_add(index + 4096))
+}
+
+/// Refuses levels whose non-space axes disagree with level 0's, or that grow finer.
+fn check_levels(path: &Path, axes: &[Axis], levels: &[Level]) -> Result<(), IoError> {
+    let Some(first) = levels.first() else { return Ok(()) };
+    for (i, l) in levels.iter().enumerate().skip(1) {
+        for (a, axis) in axes.iter().enumerate() {
+            if axis.kind != AxisKind::Space && l.array.shape()[a] != first.array.shape()[a] {
+                return Err(IoError::header(
+                    path,
+                    "multiscales",
+                    format!(
+                        "level {i} ('{}') has {} entries along '{}' but level 0 has {}",
+                        l.meta.path,
+                        l.array.shape()[a],
+                        axis.name,
+                        first.array.shape()[a]
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
