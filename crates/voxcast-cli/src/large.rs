@@ -16,7 +16,7 @@ use anyhow::{bail, Result};
 use voxcast::render::bricks::{ghost_layers, render_source, BrickSource};
 use voxcast::volume::{Brick, BrickGrid, Geometry, Span, ValueRange, VoxelType, DEFAULT_BRICK};
 use voxcast::{Image, RenderStats, Volume};
-use voxcast_io::bricks::{RawBricks, Summary};
+use voxcast_io::bricks::{RawBricks, Regions, Summary};
 use voxcast_io::IoError;
 use voxcast_scene::{Scene, SceneError};
 
@@ -149,10 +149,10 @@ pub fn brick_side(
     Ok(n)
 }
 
-/// A raw file as the renderer's brick source, with its summary (each brick's range over
-/// its cells' corners: ghosts taken from the neighbours' ranges).
+/// Voxels read a box at a time as the renderer's brick source, with their summary (each
+/// brick's range over its cells' corners: ghosts taken from the neighbours' ranges).
 struct Source<'a> {
-    file: &'a RawBricks,
+    file: &'a dyn Regions,
     summary: Summary,
     grid: BrickGrid,
     ghost: usize,
@@ -201,9 +201,14 @@ pub fn cache_dir() -> Option<PathBuf> {
     std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache").join("voxcast"))
 }
 
-/// Renders `file` out of core as `scene` asks, within `limit`; with the image, the scene
-/// with every default made explicit (what `--save-scene` writes; the brick path on).
-pub fn render(scene: &Scene, file: &RawBricks, limit: u64) -> Result<(Image, RenderStats, Scene)> {
+/// Renders `file` (a raw file, a level of a Zarr store) out of core as `scene` asks, within
+/// `limit`; with the image, the scene with every default made explicit (what `--save-scene`
+/// writes; the brick path on).
+pub fn render(
+    scene: &Scene,
+    file: &dyn Regions,
+    limit: u64,
+) -> Result<(Image, RenderStats, Scene)> {
     let geometry = file.geometry().clone();
     let mut bricked = scene.clone();
     bricked.bricks = Some(true);
@@ -216,7 +221,7 @@ pub fn render(scene: &Scene, file: &RawBricks, limit: u64) -> Result<(Image, Ren
     let side = brick_side(scene.brick, ghost, file.voxel_type(), width * height, limit)?;
     bricked.brick = Some(side);
     let grid = BrickGrid::new(geometry.dims(), side)?;
-    let summary = file.summary(&grid, 0, cache_dir().as_deref())?;
+    let summary = voxcast_io::bricks::summary(file, &grid, 0, cache_dir().as_deref())?;
     let resolved = bricked.resolve_parts(&geometry, &summary.range(), None).map_err(cli)?;
     let source = Source { file, summary, grid, ghost };
     let bar = std::io::stderr().is_terminal().then(|| {

@@ -14,6 +14,7 @@ mod commands;
 mod distributed;
 mod label;
 mod large;
+mod levels;
 mod scene;
 
 use clap::{Parser, Subcommand};

@@ -33,6 +33,130 @@ pub trait Regions: Sync {
     /// The voxels of `region` (half-open per axis, inside the dims) as a volume placed where
     /// they lie in the grid.
     fn read_region(&self, region: &[Range<usize>; 3]) -> Result<Volume, IoError>;
+    /// What a summary of these voxels depends on, as text (the file, its size and time, the
+    /// layout), where it can be cached; `None` where it cannot.
+    fn cache_key(&self) -> Option<String> {
+        None
+    }
+    /// The patient space the grid is in, where the source names one.
+    fn space(&self) -> Option<crate::AnatomicalSpace> {
+        None
+    }
+}
+
+/// The summary of `source` for `grid` with `ghost` layers per brick: from the cache folder
+/// where a summary of the same voxels and layout is there, else streamed and cached (a cache
+/// that cannot be written is skipped).
+pub fn summary(
+    source: &dyn Regions,
+    grid: &BrickGrid,
+    ghost: usize,
+    cache: Option<&Path>,
+) -> Result<Summary, IoError> {
+    let key = source.cache_key().map(|k| format!("{k} {} {ghost}", grid.size()));
+    let file = cache.zip(key.as_ref()).map(|(c, k)| c.join(format!("{:016x}.json", fnv(k))));
+    if let (Some(f), Some(key)) = (&file, &key) {
+        if let Ok(text) = std::fs::read_to_string(f) {
+            if let Ok(c) = serde_json::from_str::<Cached>(&text) {
+                if &c.key == key && c.summary.bricks.len() == grid.len() {
+                    return Ok(c.summary);
+                }
+            }
+        }
+    }
+    let summary = scan(source, grid, ghost)?;
+    if let (Some(f), Some(key)) = (&file, key) {
+        let cached = Cached { key, summary: summary.clone() };
+        if let Ok(text) = serde_json::to_string(&cached) {
+            let _ = f.parent().map(std::fs::create_dir_all);
+            let _ = crate::atomic::write_bytes_atomically(f, text.as_bytes());
+        }
+    }
+    Ok(summary)
+}
+
+/// The side of the tiles a pass over a source reads (whole rows along x, this many along y
+/// and z): a 64 × 64 × nx tile of a 4096-wide u16 volume takes 32 MiB.
+const TILE: usize = 64;
+
+/// Calls `each` with every tile of `source` in turn (x whole, [`TILE`] along y and z).
+pub fn for_each_tile(
+    source: &dyn Regions,
+    mut each: impl FnMut(&[Range<usize>; 3], &Volume) -> Result<(), IoError>,
+) -> Result<(), IoError> {
+    let [nx, ny, nz] = source.geometry().dims();
+    for z in (0..nz).step_by(TILE) {
+        for y in (0..ny).step_by(TILE) {
+            let tile = [0..nx, y..(y + TILE).min(ny), z..(z + TILE).min(nz)];
+            let v = source.read_region(&tile)?;
+            each(&tile, &v)?;
+        }
+    }
+    Ok(())
+}
+
+/// The histogram of every voxel of `source` over `range` in `bins` bins, in one pass.
+pub fn histogram(
+    source: &dyn Regions,
+    range: ValueRange,
+    bins: usize,
+) -> Result<Histogram, IoError> {
+    let mut total: Option<Histogram> = None;
+    for_each_tile(source, |_, v| {
+        let h = with_voxels!(v.data(), v => Histogram::of(v, range, bins));
+        match &mut total {
+            None => total = Some(h),
+            Some(t) => t.counts.iter_mut().zip(&h.counts).for_each(|(a, b)| *a += b),
+        }
+        Ok(())
+    })?;
+    Ok(total.unwrap_or(Histogram { min: range.min, max: range.max, counts: vec![0; bins.max(1)] }))
+}
+
+/// One pass over `source`, tile by tile: the whole range and each brick's.
+fn scan(source: &dyn Regions, grid: &BrickGrid, ghost: usize) -> Result<Summary, IoError> {
+    let dims = source.geometry().dims();
+    let bricks: Vec<[Range<usize>; 3]> = grid.bricks().map(|b| b.held(ghost, dims)).collect();
+    let mut spans = vec![Span::EMPTY; bricks.len()];
+    let (mut lo, mut hi, mut sum, mut n) = (f32::INFINITY, f32::NEG_INFINITY, 0.0f64, 0u64);
+    for_each_tile(source, |tile, v| {
+        let data = v.data();
+        let [tx, ty, _] = v.dims();
+        let mut s = 0.0f64;
+        for i in 0..v.geometry().voxel_count() {
+            let x = data.value_f32(i);
+            if !x.is_nan() {
+                lo = lo.min(x);
+                hi = hi.max(x);
+                s += x as f64;
+                n += 1;
+            }
+        }
+        sum += s;
+        // Each brick overlapping the tile takes the voxels they share.
+        let meet = |a: &Range<usize>, b: &Range<usize>| a.start.max(b.start)..a.end.min(b.end);
+        for (b, held) in bricks.iter().enumerate() {
+            let m = [meet(&held[0], &tile[0]), meet(&held[1], &tile[1]), meet(&held[2], &tile[2])];
+            if m.iter().any(|r| r.is_empty()) {
+                continue;
+            }
+            let mut span = spans[b];
+            for k in m[2].clone() {
+                for j in m[1].clone() {
+                    let row = tx * ((j - tile[1].start) + ty * (k - tile[2].start));
+                    for i in m[0].clone() {
+                        let x = data.value_f32(row + i - tile[0].start);
+                        span = if x.is_nan() { Span::ALL } else { span.union(Span::new(x, x)) };
+                    }
+                }
+            }
+            spans[b] = span;
+        }
+        Ok(())
+    })?;
+    let (min, max, mean) =
+        if n == 0 { (0.0, 0.0, 0.0) } else { (lo as f64, hi as f64, sum / n as f64) };
+    Ok(Summary { min, max, mean, bricks: spans.iter().map(|s| [s.min, s.max]).collect() })
 }
 
 impl Regions for RawBricks {
@@ -44,6 +168,12 @@ impl Regions for RawBricks {
     }
     fn read_region(&self, region: &[Range<usize>; 3]) -> Result<Volume, IoError> {
         RawBricks::read_region(self, region)
+    }
+    fn cache_key(&self) -> Option<String> {
+        self.cache_key().ok()
+    }
+    fn space(&self) -> Option<crate::AnatomicalSpace> {
+        self.space
     }
 }
 
@@ -251,39 +381,18 @@ impl RawBricks {
         Ok(out)
     }
 
-    /// The summary for `grid` with `ghost` layers per brick: from the cache folder where a
-    /// summary of this file and layout is there, else streamed and cached (a cache that
-    /// cannot be written is skipped).
+    /// The summary for `grid` with `ghost` layers per brick ([`summary`]).
     pub fn summary(
         &self,
         grid: &BrickGrid,
         ghost: usize,
         cache: Option<&Path>,
     ) -> Result<Summary, IoError> {
-        let key = self.cache_key(grid, ghost)?;
-        let file = cache.map(|c| c.join(format!("{:016x}.json", fnv(&key))));
-        if let Some(f) = &file {
-            if let Ok(text) = std::fs::read_to_string(f) {
-                if let Ok(c) = serde_json::from_str::<Cached>(&text) {
-                    if c.key == key && c.summary.bricks.len() == grid.len() {
-                        return Ok(c.summary);
-                    }
-                }
-            }
-        }
-        let summary = self.scan(grid, ghost)?;
-        if let Some(f) = &file {
-            let cached = Cached { key, summary: summary.clone() };
-            if let Ok(text) = serde_json::to_string(&cached) {
-                let _ = f.parent().map(std::fs::create_dir_all);
-                let _ = crate::atomic::write_bytes_atomically(f, text.as_bytes());
-            }
-        }
-        Ok(summary)
+        summary(self, grid, ghost, cache)
     }
 
     /// What the summary depends on, as text.
-    fn cache_key(&self, grid: &BrickGrid, ghost: usize) -> Result<String, IoError> {
+    fn cache_key(&self) -> Result<String, IoError> {
         let meta = self.file.metadata().map_err(|e| IoError::os(&self.path, e))?;
         let modified = meta
             .modified()
@@ -292,14 +401,13 @@ impl RawBricks {
             .map_or(0, |d| d.as_nanos());
         let path = std::fs::canonicalize(&self.path).unwrap_or_else(|_| self.path.clone());
         Ok(format!(
-            "v1 {} {} {modified} {:?} {} {} {:?} {} {ghost}",
+            "v2 {} {} {modified} {:?} {} {} {:?}",
             path.display(),
             meta.len(),
             self.geometry.dims(),
             self.voxel_type,
             self.header,
             self.endian,
-            grid.size()
         ))
     }
 
@@ -352,64 +460,9 @@ impl RawBricks {
         .map_err(|e| failure.take().unwrap_or(e))
     }
 
-    /// The histogram of every voxel over `range` in `bins` bins, in one pass slice by slice.
+    /// The histogram of every voxel over `range` in `bins` bins, in one pass ([`histogram`]).
     pub fn histogram(&self, range: ValueRange, bins: usize) -> Result<Histogram, IoError> {
-        let mut total: Option<Histogram> = None;
-        self.for_each_slice(|data| {
-            let h = with_voxels!(data, v => Histogram::of(v, range, bins));
-            match &mut total {
-                None => total = Some(h),
-                Some(t) => t.counts.iter_mut().zip(&h.counts).for_each(|(a, b)| *a += b),
-            }
-            Ok(())
-        })?;
-        Ok(total.unwrap_or(Histogram {
-            min: range.min,
-            max: range.max,
-            counts: vec![0; bins.max(1)],
-        }))
-    }
-
-    /// One pass over the file, z slice by z slice.
-    fn scan(&self, grid: &BrickGrid, ghost: usize) -> Result<Summary, IoError> {
-        let dims = self.geometry.dims();
-        let [nx, ny, _] = dims;
-        let bricks: Vec<[Range<usize>; 3]> = grid.bricks().map(|b| b.held(ghost, dims)).collect();
-        let mut spans = vec![Span::EMPTY; bricks.len()];
-        let (mut lo, mut hi, mut sum, mut n) = (f32::INFINITY, f32::NEG_INFINITY, 0.0f64, 0u64);
-        let mut k = 0;
-        self.for_each_slice(|data| {
-            let slice: Vec<f32> = (0..nx * ny).map(|i| data.value_f32(i)).collect();
-            // The slice's range and mean.
-            let mut s = 0.0f64;
-            for &x in &slice {
-                if !x.is_nan() {
-                    lo = lo.min(x);
-                    hi = hi.max(x);
-                    s += x as f64;
-                    n += 1;
-                }
-            }
-            sum += s;
-            // Each brick holding this slice takes its rows.
-            for (b, held) in bricks.iter().enumerate() {
-                if !held[2].contains(&k) {
-                    continue;
-                }
-                let mut span = spans[b];
-                for j in held[1].clone() {
-                    for &x in &slice[j * nx + held[0].start..j * nx + held[0].end] {
-                        span = if x.is_nan() { Span::ALL } else { span.union(Span::new(x, x)) };
-                    }
-                }
-                spans[b] = span;
-            }
-            k += 1;
-            Ok(())
-        })?;
-        let (min, max, mean) =
-            if n == 0 { (0.0, 0.0, 0.0) } else { (lo as f64, hi as f64, sum / n as f64) };
-        Ok(Summary { min, max, mean, bricks: spans.iter().map(|s| [s.min, s.max]).collect() })
+        histogram(self, range, bins)
     }
 }
 

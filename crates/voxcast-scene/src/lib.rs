@@ -33,7 +33,7 @@ use voxcast::volume::VoxelType;
 use voxcast_io::Endian;
 
 pub use error::SceneError;
-pub use parse::Size;
+pub use parse::{LevelChoice, Size};
 pub use resolve::{Resolved, View, DEFAULT_SIZE};
 pub use version::SCENE_VERSION;
 
@@ -72,10 +72,18 @@ pub struct Scene {
     #[cfg_attr(feature = "clap", arg(long, help_heading = "Raw input"))]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub header_bytes: Option<u64>,
-    /// 4D input (NIfTI): the 3D frame to read, from 0 [default: 0]
+    /// 4D input (NIfTI, OME-Zarr with a time axis): the 3D frame to read, from 0 [default: 0]
     #[cfg_attr(feature = "clap", arg(long, help_heading = "Input"))]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frame: Option<usize>,
+    /// Multi-channel input (OME-Zarr): the channel to read, from 0 [default: 0]
+    #[cfg_attr(feature = "clap", arg(long, help_heading = "Input"))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub channel: Option<usize>,
+    /// Multiscale input (OME-Zarr): the level to render, 0 the finest, or auto (the coarsest whose voxel projects to at most about a pixel) [default: 0]
+    #[cfg_attr(feature = "clap", arg(long, value_parser = parse::level, help_heading = "Input"))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub level: Option<LevelChoice>,
     /// DICOM folder: the Series Instance UID to read (`voxcast info FOLDER` lists them)
     #[cfg_attr(feature = "clap", arg(long, help_heading = "Input"))]
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -272,6 +280,11 @@ impl Scene {
             header_bytes: self.header_bytes.unwrap_or(0),
             frame: self.frame,
             series: self.series.clone(),
+            channel: self.channel,
+            level: match self.level {
+                Some(LevelChoice::Index(n)) => Some(n),
+                _ => None,
+            },
         }
     }
 

@@ -38,6 +38,53 @@ impl std::str::FromStr for Size {
     }
 }
 
+/// The level of a multiscale input to render: `auto` or a level number (0 the finest).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "serde_json::Value", into = "serde_json::Value")]
+pub enum LevelChoice {
+    /// The coarsest level whose voxel projects to at most about one pixel.
+    Auto,
+    /// This level.
+    Index(usize),
+}
+
+impl TryFrom<serde_json::Value> for LevelChoice {
+    type Error = String;
+    fn try_from(v: serde_json::Value) -> Result<Self, String> {
+        match &v {
+            serde_json::Value::String(s) => s.parse(),
+            serde_json::Value::Number(n) => n
+                .as_u64()
+                .map(|n| LevelChoice::Index(n as usize))
+                .ok_or_else(|| format!("level {n} must be auto or a whole number")),
+            _ => Err(format!("level {v} must be auto or a whole number")),
+        }
+    }
+}
+
+impl From<LevelChoice> for serde_json::Value {
+    fn from(l: LevelChoice) -> serde_json::Value {
+        match l {
+            LevelChoice::Auto => "auto".into(),
+            LevelChoice::Index(n) => n.into(),
+        }
+    }
+}
+
+impl std::str::FromStr for LevelChoice {
+    type Err = String;
+    /// `auto` or a whole number.
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.trim().eq_ignore_ascii_case("auto") {
+            return Ok(LevelChoice::Auto);
+        }
+        s.trim()
+            .parse()
+            .map(LevelChoice::Index)
+            .map_err(|_| format!("level '{s}' must be auto or a whole number (0 the finest)"))
+    }
+}
+
 /// `N` values of `T` separated by any of `separators`; `what` words the error.
 fn list<T: std::str::FromStr, const N: usize>(
     s: &str,
@@ -50,6 +97,11 @@ fn list<T: std::str::FromStr, const N: usize>(
         .map(|x| x.trim().parse().map_err(|_| bad()))
         .collect::<Result<_, _>>()?;
     values.try_into().map_err(|_| bad())
+}
+
+/// A level: `auto` or a whole number.
+pub fn level(s: &str) -> Result<LevelChoice, String> {
+    s.parse()
 }
 
 /// `X,Y,Z` (or `XxYxZ`), whole numbers.

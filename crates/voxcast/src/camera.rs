@@ -265,6 +265,16 @@ impl Camera {
         }
     }
 
+    /// The world size of one pixel at the world point `p`: the pixel step (orthographic), or
+    /// the pixel step on the image plane scaled by `p`'s depth (perspective); `None` for a
+    /// point at or behind a perspective eye.
+    pub fn pixel_size_at(&self, p: DVec3) -> Option<f64> {
+        match self.kind {
+            Kind::Parallel { du, .. } => Some(du.length()),
+            Kind::Pinhole { du, .. } => self.projector().project(p).map(|q| du.length() * q.z),
+        }
+    }
+
     /// Maps world points to the image: the inverse of [`Camera::ray`].
     pub fn projector(&self) -> Projector {
         use glam::DMat3;

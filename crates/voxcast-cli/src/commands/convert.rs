@@ -2,9 +2,12 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
+use std::io::IsTerminal;
 use std::path::PathBuf;
 
+use voxcast_io::bricks::Regions;
 use voxcast_io::nrrd::{write_nrrd, NrrdEncoding, NrrdWriteOptions};
+use voxcast_io::zarr::{Codec, LevelCount, PyramidOptions};
 
 use super::input::VolumeInput;
 
@@ -13,14 +16,34 @@ use super::input::VolumeInput;
 pub struct ConvertCommand {
     #[command(flatten)]
     input: VolumeInput,
-    /// Output: .nrrd (attached header), .nii or .nii.gz (NIfTI-1), or .raw (little-endian voxels)
+    /// Output: .nrrd (attached header), .nii or .nii.gz (NIfTI-1), .raw (little-endian voxels), or .ome.zarr (an OME-Zarr 0.5 pyramid)
     output: PathBuf,
     /// NRRD output: raw or gzip
     #[arg(long, default_value = "raw")]
     encoding: NrrdEncoding,
-    /// Inputs whose voxels take more are converted in a stream (raw to .nrrd or .raw), never read whole [default: half of the available memory]
+    /// Inputs whose voxels take more are converted in a stream (raw to .nrrd, .raw or .ome.zarr; OME-Zarr to .ome.zarr), never read whole [default: half of the available memory]
     #[arg(long, value_parser = crate::large::parse_size)]
     memory_limit: Option<u64>,
+    #[command(flatten)]
+    pyramid: PyramidArgs,
+}
+
+/// How an OME-Zarr pyramid is written.
+#[derive(Debug, Args)]
+#[command(next_help_heading = "OME-Zarr output")]
+struct PyramidArgs {
+    /// Chunk side, voxels (the inner chunk where sharded)
+    #[arg(long, default_value_t = 128)]
+    chunk: usize,
+    /// Levels: auto (halve until the coarsest fits one chunk) or a count, level 0 included
+    #[arg(long, default_value = "auto")]
+    levels: LevelCount,
+    /// Chunk compression: zstd, gzip, blosc or none
+    #[arg(long, default_value = "zstd")]
+    codec: Codec,
+    /// Shard side, voxels (a multiple of --chunk): chunks grouped into one file per shard
+    #[arg(long)]
+    shard: Option<usize>,
 }
 
 impl ConvertCommand {
@@ -29,6 +52,9 @@ impl ConvertCommand {
         let name =
             self.output.file_name().and_then(|n| n.to_str()).unwrap_or("").to_ascii_lowercase();
         let (limit, _) = crate::large::memory_limit(self.memory_limit);
+        if name.ends_with(".zarr") {
+            return self.write_pyramid(limit);
+        }
         if let Some(file) = crate::large::oversized(&self.input.scene(), limit)? {
             // The voxels in a stream, one z slice at a time.
             if name.ends_with(".nrrd") {
@@ -68,10 +94,75 @@ impl ConvertCommand {
             );
         } else {
             bail!(
-                "{}: unknown output type (write .nrrd, .nii, .nii.gz or .raw)",
+                "{}: unknown output type (write .nrrd, .nii, .nii.gz, .raw or .ome.zarr)",
                 self.output.display()
             );
         }
         Ok(())
+    }
+}
+
+impl ConvertCommand {
+    /// Writes an OME-Zarr pyramid, streaming the input where it is above the memory limit
+    /// (a raw file, or a level of a Zarr store) and from memory otherwise.
+    fn write_pyramid(&self, limit: u64) -> Result<()> {
+        let scene = self.input.scene();
+        let p = &self.pyramid;
+        let options =
+            PyramidOptions { chunk: p.chunk, levels: p.levels, codec: p.codec, shard: p.shard };
+        let pyramid = crate::levels::open(&scene)?;
+        let scene = crate::levels::resolve(&scene, pyramid.as_ref())?;
+        let name = std::path::Path::new(&self.input.input)
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("volume")
+            .to_owned();
+        let write = |source: &dyn Regions| -> Result<()> {
+            let bar = std::io::stderr().is_terminal().then(|| {
+                let bar = indicatif::ProgressBar::new(0);
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{bar:40} {pos}/{len} chunks {elapsed}",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                bar
+            });
+            let progress = |done: u64, total: u64| {
+                if let Some(b) = &bar {
+                    b.set_length(total);
+                    b.set_position(done);
+                }
+            };
+            let written =
+                voxcast_io::zarr::write_pyramid(source, &self.output, &name, &options, &progress)?;
+            if let Some(b) = bar {
+                b.finish_and_clear();
+            }
+            for w in &written.warnings {
+                eprintln!("warning: {}: {w}", self.output.display());
+            }
+            let dims: Vec<String> = written
+                .levels
+                .iter()
+                .map(|l| format!("{}x{}x{}", l.dims[0], l.dims[1], l.dims[2]))
+                .collect();
+            eprintln!(
+                "wrote {}: {} levels ({}), {} stored",
+                self.output.display(),
+                written.levels.len(),
+                dims.join(", "),
+                crate::large::show_size(written.stored_bytes)
+            );
+            Ok(())
+        };
+        if let Some(p) = &pyramid {
+            return write(&crate::levels::selected(&scene, p)?);
+        }
+        if let Some(file) = crate::large::oversized(&scene, limit)? {
+            return write(&file);
+        }
+        let opened = crate::large::open_in_memory(&scene, limit)?;
+        write(&opened.volume)
     }
 }

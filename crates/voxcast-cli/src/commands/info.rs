@@ -65,6 +65,7 @@ impl InfoCommand {
             }
         };
         let g = &g;
+        let zarr = crate::levels::open(&self.scene)?.map(|p| describe(&p));
         if self.json {
             let out = json!({
                 "dims": g.dims(),
@@ -78,6 +79,7 @@ impl InfoCommand {
                 "mean": r.mean,
                 "histogram": { "min": hist.min, "max": hist.max, "counts": hist.counts },
                 "memory": memory,
+                "zarr": zarr,
             });
             outln!("{}", serde_json::to_string_pretty(&out)?);
             return Ok(());
@@ -101,6 +103,9 @@ impl InfoCommand {
             let lo = hist.min + b as f64 * width;
             let bar = "#".repeat(((count as f64 / peak as f64) * 40.0).ceil() as usize);
             outln!("  {lo:>12.4} {count:>12} {bar}");
+        }
+        if let Some(z) = &zarr {
+            print_zarr(z);
         }
         let renders = if streamed.is_some() { "brick by brick" } else { "in memory" };
         outln!("memory    limit {} ({why}): renders {renders}", crate::large::show_size(limit));
@@ -149,5 +154,82 @@ impl InfoCommand {
             outln!("choose one with --series UID");
         }
         Ok(stop)
+    }
+}
+
+/// A Zarr store's axes and levels, as `info --json` gives them under `zarr`.
+fn describe(p: &voxcast_io::zarr::Pyramid) -> serde_json::Value {
+    let axes: Vec<_> = p
+        .axes()
+        .iter()
+        .map(|a| {
+            let kind = match a.kind {
+                voxcast_io::zarr::AxisKind::Space => "space",
+                voxcast_io::zarr::AxisKind::Time => "time",
+                voxcast_io::zarr::AxisKind::Channel => "channel",
+            };
+            json!({ "name": a.name, "type": kind, "unit": a.unit })
+        })
+        .collect();
+    let levels: Vec<_> = (0..p.levels())
+        .map(|i| {
+            let (path, shape, chunks, shard_chunks) = p.level_layout(i);
+            let (scale, translation) = p.level_transform(i);
+            let g = p.geometry(i);
+            json!({ "path": path, "shape": shape, "chunks": chunks, "inner-chunks": shard_chunks,
+                    "scale": scale, "translation": translation,
+                    "dims": g.dims(), "spacing": g.spacing(), "origin": g.origin() })
+        })
+        .collect();
+    let (frames, channels) = p.frames_and_channels();
+    json!({
+        "zarr-format": p.zarr_format(),
+        "ngff": p.ngff_version(),
+        "name": p.name(),
+        "images": p.images(),
+        "axes": axes,
+        "levels": levels,
+        "frames": frames,
+        "channels": channels,
+        "spacing-from": if p.ngff_version().is_some() { "the multiscales' scale and translation" } else { "none: a plain Zarr array, voxel spacing 1" },
+    })
+}
+
+/// The text form of [`describe`].
+fn print_zarr(z: &serde_json::Value) {
+    let ngff = z["ngff"]
+        .as_str()
+        .map_or("no OME metadata (voxel spacing 1)".to_owned(), |v| format!("OME-Zarr {v}"));
+    outln!("zarr      v{} store, {ngff}", z["zarr-format"]);
+    let axes: Vec<String> = z["axes"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|a| match a["unit"].as_str() {
+            Some(u) => format!(
+                "{} ({}, {u})",
+                a["name"].as_str().unwrap_or("?"),
+                a["type"].as_str().unwrap_or("?")
+            ),
+            None => format!(
+                "{} ({})",
+                a["name"].as_str().unwrap_or("?"),
+                a["type"].as_str().unwrap_or("?")
+            ),
+        })
+        .collect();
+    outln!("axes      {}", axes.join(", "));
+    if z["channels"].as_u64().unwrap_or(1) > 1 || z["frames"].as_u64().unwrap_or(1) > 1 {
+        outln!("channels  {} (--channel), frames {} (--frame)", z["channels"], z["frames"]);
+    }
+    for (i, l) in z["levels"].as_array().into_iter().flatten().enumerate() {
+        outln!(
+            "level {i}   '{}' dims {} spacing {} origin {} chunks {}",
+            l["path"].as_str().unwrap_or(""),
+            l["dims"],
+            l["spacing"],
+            l["origin"],
+            l["chunks"]
+        );
     }
 }

@@ -37,6 +37,12 @@ pub struct VolumeInput {
     /// DICOM folder: the Series Instance UID to read
     #[arg(long, help_heading = "Input")]
     pub series: Option<String>,
+    /// Multi-channel input (OME-Zarr): the channel to read, from 0 [default: 0]
+    #[arg(long, help_heading = "Input")]
+    pub channel: Option<usize>,
+    /// Multiscale input (OME-Zarr): the level to read, 0 the finest [default: 0]
+    #[arg(long, help_heading = "Input")]
+    pub level: Option<usize>,
 }
 
 impl VolumeInput {
@@ -51,6 +57,8 @@ impl VolumeInput {
             header_bytes: self.header_bytes,
             frame: self.frame,
             series: self.series.clone(),
+            channel: self.channel,
+            level: self.level.map(voxcast_scene::LevelChoice::Index),
             ..Default::default()
         }
     }

@@ -45,6 +45,22 @@ impl RenderCommand {
         self.across.refuse_without_mpirun()?;
         let scene = load(&self.scene, self.scene_file.as_deref())?;
         let (limit, _) = crate::large::memory_limit(self.memory_limit);
+        let pyramid = crate::levels::open(&scene)?;
+        let scene = crate::levels::resolve(&scene, pyramid.as_ref())?;
+        if let Some(p) = &pyramid {
+            let volume = if crate::levels::oversized(&scene, p, limit)? {
+                let level = crate::levels::selected(&scene, p)?;
+                let (image, _stats, explicit) =
+                    with_threads(self.threads, || crate::large::render(&scene, &level, limit))??;
+                crate::levels::report(&scene, p);
+                let alpha = scene.background == Some(Background::Transparent);
+                return self.write(&image, alpha, &explicit);
+            } else {
+                crate::levels::read(&scene, p, limit)?
+            };
+            crate::levels::report(&scene, p);
+            return self.render_in_memory(scene, &volume);
+        }
         if let Some(file) = crate::large::oversized(&scene, limit)? {
             let (image, _stats, explicit) =
                 with_threads(self.threads, || crate::large::render(&scene, &file, limit))??;
@@ -52,6 +68,11 @@ impl RenderCommand {
             return self.write(&image, alpha, &explicit);
         }
         let volume = crate::large::open_in_memory(&scene, limit)?.volume;
+        self.render_in_memory(scene, &volume)
+    }
+
+    /// Renders `volume`, read whole, as `scene` asks, and writes the image.
+    fn render_in_memory(&self, scene: Scene, volume: &voxcast::Volume) -> Result<()> {
         let frame = scene.resolve(&volume, None).map_err(cli)?;
         let (settings, camera, tf) = (&frame.settings, &frame.camera, &frame.transfer);
         let (image, _stats) =

@@ -283,6 +283,16 @@ impl LevelRegions<'_> {
         self.level
     }
 
+    /// The channel read.
+    pub fn channel(&self) -> usize {
+        self.channel
+    }
+
+    /// The time point read.
+    pub fn frame(&self) -> usize {
+        self.frame
+    }
+
     /// The level's grid.
     pub fn geometry(&self) -> &Geometry {
         self.pyramid.geometry(self.level)

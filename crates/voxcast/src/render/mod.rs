@@ -18,6 +18,7 @@ pub mod distributed;
 pub mod fourier;
 mod integrate;
 pub mod iso;
+pub mod lod;
 mod mode;
 mod packet;
 pub mod progressive;
