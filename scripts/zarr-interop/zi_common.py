@@ -62,7 +62,7 @@ def first_difference(got, expected):
     where = np.argwhere(~same)
     z, y, x = (int(v) for v in where[0][-3:])
     return (f"{len(where)} of {got.size} voxels differ, first at x={x} y={y} z={z}: "
-            f"got {got[tuple(where[0])]!r}, expected {expected[tuple(where[0])]!r}")
+            f"got {got[tuple(where[0])].item()!r}, expected {expected[tuple(where[0])].item()!r}")
 
 
 def close(a, b, rel=1e-12):

@@ -5,7 +5,8 @@ Every store is written in a temporary folder, then read back with zarr-python: w
 [--frame T]` must write, byte for byte, and the multiscales metadata (read back as JSON, the
 dataset's transforms then the image's, NGFF's rule re-done here) gives the `spacing` and
 `origin` (x, y, z: the space axes reversed) that `info STORE --json --level N` must print,
-with `dims` the level's space shape reversed.
+with `dims` the level's space shape reversed, `type` the array's, and under `zarr` the Zarr
+format, NGFF version (null for a plain array), number of levels, channels and frames.
 
 The stores (volumes of 37 x 29 x 23 voxels, numpy shape (23, 29, 37), unless told):
   * hand-made with zarr-python and written attributes: Zarr v2 + NGFF 0.4, Zarr v3 + NGFF
@@ -86,6 +87,8 @@ class StoreCase:
     path: object
     expects: list = field(default_factory=list)
     note: str = ""
+    # What `info --json` must say under `zarr` (zarr-format, ngff, levels, channels, frames).
+    facts: dict = field(default_factory=dict)
 
 
 def pyramid_levels(a, count):
@@ -193,6 +196,27 @@ def transforms(list_, n):
     return scale, translation
 
 
+def store_facts(path):
+    """The Zarr format, NGFF version (None: a plain array), number of levels, channels and
+    frames of the store at `path`, as zarr-python reads them."""
+    node = zarr.open(str(path), mode="r")
+    fmt = node.metadata.zarr_format
+    if isinstance(node, zarr.Array):
+        return {"zarr-format": fmt, "ngff": None, "levels": 1, "channels": 1, "frames": 1}
+    attrs = node.attrs.asdict()
+    ngff = attrs["ome"]["version"] if "ome" in attrs else attrs["multiscales"][0]["version"]
+    ms = (attrs["ome"] if "ome" in attrs else attrs)["multiscales"][0]
+    shape = node[ms["datasets"][0]["path"]].shape
+    channels = frames = 1
+    for a, n in zip(ms["axes"], shape):
+        if a.get("type") == "time":
+            frames *= n
+        elif a.get("type") != "space":
+            channels *= n
+    return {"zarr-format": fmt, "ngff": ngff, "levels": len(ms["datasets"]),
+            "channels": channels, "frames": frames}
+
+
 def plain_expectations(path):
     arr = zarr.open_array(str(path), mode="r")
     return [Expect(0, None, None, arr[...], [1.0, 1.0, 1.0], [0.0, 0.0, 0.0], explicit=False)]
@@ -211,7 +235,7 @@ def build(root):
     cases = []
 
     def add(name, path, expects, note=""):
-        cases.append(StoreCase(name, path, expects, note))
+        cases.append(StoreCase(name, path, expects, note, store_facts(path)))
 
     # The matrix: format x codec x type, 3 levels each.
     for fmt, ngff, shards in [(2, "0.4", None), (3, "0.5", None), (3, "0.5", SHARDS)]:
@@ -380,6 +404,11 @@ def check(case, voxcast, work):
             problems.append(f"{what}: info spacing {info.get('spacing')}, expected {e.spacing}")
         if not close(info.get("origin", []), e.origin):
             problems.append(f"{what}: info origin {info.get('origin')}, expected {e.origin}")
+        zinfo = info.get("zarr") or {}
+        for key, want in case.facts.items():
+            got = len(zinfo.get("levels", [])) if key == "levels" else zinfo.get(key)
+            if got != want:
+                problems.append(f"{what}: info zarr {key} {got!r}, expected {want!r}")
         vtype = VOXCAST_TYPE[e.voxels.dtype.newbyteorder("=").name]
         if info.get("type") != vtype:
             problems.append(f"{what}: info type {info.get('type')}, expected {vtype}")

@@ -45,6 +45,7 @@ pub mod raw;
 pub mod scalar;
 pub mod tiff;
 pub mod vtk;
+#[cfg(feature = "zarr")]
 pub mod zarr;
 
 pub use error::IoError;

@@ -46,6 +46,7 @@ pub fn open(input: &str, raw: &RawOptions, limits: &Limits) -> Result<Opened, Io
     if !path.exists() {
         return Err(IoError::os(path, std::io::Error::from(std::io::ErrorKind::NotFound)));
     }
+    #[cfg(feature = "zarr")]
     if crate::zarr::is_zarr(path) {
         let selection =
             crate::zarr::Selection { level: raw.level, channel: raw.channel, frame: raw.frame };

@@ -45,6 +45,8 @@ impl BenchCommand {
             bail!("--frames must be between 1 and 100000");
         }
         let scene = load(&self.scene, self.scene_file.as_deref())?;
+        let pyramid = crate::levels::open(&scene)?;
+        let scene = crate::levels::resolve(&scene, pyramid.as_ref())?;
         let volume = open_volume(&scene)?;
         let frame = scene.resolve(&volume, None).map_err(cli)?;
         let (settings, camera, tf) = (frame.settings, frame.camera, frame.transfer);

@@ -73,7 +73,10 @@ impl Multiscales {
             None => attributes.get("multiscales"),
         };
         let Some(list) = list else { return Ok(None) };
-        let bad = |message: String| IoError::header(path, "multiscales", message);
+        let bad = |message: String| {
+            let line = message.split_whitespace().collect::<Vec<_>>().join(" ");
+            IoError::header(path, "multiscales", line)
+        };
         let parsed: AnyOmeFields = serde_json::from_value(Value::Object(attributes.clone()))
             .map_err(|e| bad(format!("not OME-Zarr 0.4 or 0.5 metadata: {e}")))?;
         parsed.validate().map_err(|e| bad(format!("invalid: {e}")))?;
