@@ -117,7 +117,7 @@ def main():
             run_case("write", name,
                      lambda: zi_pyramids.check(source, codec, shard, levels, voxcast, work))
         for case in errors:
-            run_case("error", case[0], lambda: zi_errors.check(case, voxcast, work))
+            run_case("error", case.name, lambda: zi_errors.check(case, voxcast, work))
     spawner.close()
 
     print()

@@ -4,7 +4,8 @@
 # byte, with spacing and origin); pyramids voxcast writes, they read (2x block means,
 # scales, translations, codecs); broken stores voxcast must refuse in one line (exit 2).
 # Each voxcast run's own peak resident memory must stay under 256 MiB.
-#   scripts/zarr-interop/run.sh [VOXCAST_BINARY]      (default target/debug/voxcast)
+#   scripts/zarr-interop/run.sh [VOXCAST_BINARY [CHECK_OPTIONS]]   (default target/debug/voxcast)
+# CHECK_OPTIONS go to check.py: --only read|write|error, --keep DIR, --python-only.
 # The Python packages go into the venv peer-data uses ($VOXCAST_PEER_CACHE/venv, default
 # ~/.cache/voxcast-peer/venv), every one pinned and installed without resolving (--no-deps),
 # so nothing floats. Where they cannot be installed it is skipped with a notice, unless

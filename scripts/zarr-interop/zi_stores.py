@@ -310,6 +310,8 @@ def build(root):
         ("v2-u16", 2, "uint16", None, 4321, (1, 1, 1)),
         ("v3-i16", 3, "int16", None, -999, (1, 1, 1)),
         ("v3-sharded-f32", 3, "float32", SHARDS, 7.5, (1, 0, 1)),
+        ("v3-f32-nan", 3, "float32", None, float("nan"), (0, 1, 2)),
+        ("v2-f32-nan", 2, "float32", None, float("nan"), (2, 0, 1)),
     ]
     for name, fmt, dtype, shards, fill, index in missing:
         path = root / f"missing-chunk-{name}.zarr"
@@ -318,7 +320,9 @@ def build(root):
         expects = ngff_expectations(path)
         box = tuple(slice(i * c, (i + 1) * c)
                     for i, c in zip(index, shards or CHUNKS))
-        assert np.all(expects[0].voxels[box] == np.asarray(fill, dtype)), "deletion not seen"
+        seen = expects[0].voxels[box]
+        assert np.all((seen == np.asarray(fill, dtype)) | (np.isnan(fill) & np.isnan(seen))), \
+            "deletion not seen"
         what = "shard" if shards else "chunk"
         add(f"missing {what} {name} (fill value {fill})", path, expects)
     # An inner chunk all fill value: zarr-python leaves it out of the shard (empty index).
@@ -391,7 +395,8 @@ def check(case, voxcast, work):
             else:
                 got = np.frombuffer(data, e.voxels.dtype.newbyteorder("<")).reshape(
                     e.voxels.shape)
-                problems.append(f"{what}: {first_difference(got, e.voxels)}")
+                d = first_difference(got, e.voxels)
+                problems.append(f"{what}: {d or 'the same values, NaNs of other bits'}")
         info, problem = voxcast.info(case.path, level, e.channel, e.frame)
         runs += 1
         if problem:

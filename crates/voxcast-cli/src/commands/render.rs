@@ -73,13 +73,13 @@ impl RenderCommand {
 
     /// Renders `volume`, read whole, as `scene` asks, and writes the image.
     fn render_in_memory(&self, scene: Scene, volume: &voxcast::Volume) -> Result<()> {
-        let frame = scene.resolve(&volume, None).map_err(cli)?;
+        let frame = scene.resolve(volume, None).map_err(cli)?;
         let (settings, camera, tf) = (&frame.settings, &frame.camera, &frame.transfer);
         let (image, _stats) =
-            with_threads(self.threads, || voxcast::render(&volume, camera, tf, settings))??;
+            with_threads(self.threads, || voxcast::render(volume, camera, tf, settings))??;
         let alpha = settings.background == Background::Transparent;
         let explicit = match &self.save_scene {
-            Some(_) => scene.explicit(&volume, camera).map_err(cli)?,
+            Some(_) => scene.explicit(volume, camera).map_err(cli)?,
             None => scene,
         };
         self.write(&image, alpha, &explicit)

@@ -457,7 +457,7 @@ fn level_type(path: &Path, i: usize, array: &Array<Store>) -> Result<VoxelType, 
         return Err(IoError::unsupported_field(
             path,
             &format!("level {i}: data type"),
-            &t.to_string(),
+            t.to_string(),
             "voxcast keeps uint8, uint16, int16 and float32 voxels: convert to one of them",
         ));
     })
