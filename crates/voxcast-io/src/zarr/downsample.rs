@@ -80,6 +80,33 @@ pub fn mean(fine: &Volume, factors: [usize; 3], dims: [usize; 3]) -> VoxelData {
     }
 }
 
+/// The next level of `fine` in memory (the rule above, the NGFF half-voxel origin); `None`
+/// once every axis has one voxel.
+pub fn next_level(fine: &Volume) -> Option<Volume> {
+    let g = fine.geometry();
+    let dims = g.dims();
+    if dims.iter().all(|&n| n == 1) {
+        return None;
+    }
+    let f = factors(dims, g.spacing());
+    let out = next_dims(dims, f);
+    let data = mean(fine, f, out);
+    let spacing: [f64; 3] = std::array::from_fn(|a| g.spacing()[a] * f[a] as f64);
+    // The centre of the first block, in the fine grid's voxel coordinates.
+    let corner = glam::DVec3::new(
+        (f[0] as f64 - 1.0) / 2.0,
+        (f[1] as f64 - 1.0) / 2.0,
+        (f[2] as f64 - 1.0) / 2.0,
+    );
+    let geometry = voxcast::Geometry::with_spacing(out, spacing)
+        .ok()?
+        .with_direction(g.direction())
+        .ok()?
+        .with_origin(g.world_from_voxel(corner).to_array())
+        .ok()?;
+    Volume::new(geometry, data).ok()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -110,6 +137,11 @@ mod tests {
             |i, _, _| [-1.0, -2.0][i],
         );
         assert_eq!(mean(&neg, [2, 1, 1], [1, 1, 1]), VoxelData::I16(vec![-2i16].into()));
+        let next = next_level(&v).unwrap();
+        assert_eq!(next.dims(), [2, 1, 1]);
+        assert_eq!(next.geometry().origin(), [0.5, 0.5, 0.0]);
+        assert_eq!(next.geometry().spacing(), [2.0, 2.0, 1.0]);
+        assert!(next_level(&next_level(&next).unwrap()).is_none());
         let out = [0..2, 0..1, 0..1];
         assert_eq!(source_box(&out, [2, 2, 1], [3, 2, 1]), [0..3, 0..2, 0..1]);
     }

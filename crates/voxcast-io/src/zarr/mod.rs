@@ -14,7 +14,7 @@ mod write;
 
 use std::path::Path;
 
-pub use downsample::factors as downsample_factors;
+pub use downsample::{factors as downsample_factors, next_level};
 pub use multiscales::{Axis, AxisKind};
 pub use pyramid::{LevelRegions, Pyramid, MAX_CHUNK_BYTES};
 pub use write::{plan, write_pyramid, Codec, LevelCount, PlannedLevel, PyramidOptions, Written};
