@@ -208,7 +208,8 @@ class Report:
             c["WRONG"] += 1
             more = f" (+{len(problems) - 1} more: {'; '.join(problems[1:3])})" \
                 if len(problems) > 1 else ""
-            line = f"WRONG {part}: {name}: {problems[0]}{more}"
+            line = f"WRONG {part}: {name}: {problems[0]}{more}" + (f" [{detail[:300]}]"
+                                                                  if detail else "")
             self.wrong.append(line)
         else:
             c["OK"] += 1

@@ -216,7 +216,7 @@ def check(case, voxcast, work):
         for p in left:
             shutil.rmtree(work / p, ignore_errors=True)
             (work / p).unlink(missing_ok=True)
-    said = lines[0][:240] if lines else ""
+    said = lines[0].replace(f"{case.path.parent}/", "")[:240] if lines else ""
     detail = f"exit {r.code}: {said}"
     if case.note:  # what was damaged; and does zarr-python see it too?
         zp = zarr_python_fails(case.path) if case.zarr_python else None

@@ -17,14 +17,13 @@ The stores (volumes of 37 x 29 x 23 voxels, numpy shape (23, 29, 37), unless tol
     two 5D t,c,z,y,x images) and write_multiscale (its own levels, with translations);
   * plain arrays without OME metadata (v2 and v3);
   * a missing chunk (v2, v3) and a missing shard, and an inner chunk left out of a shard by
-    zarr-python itself (all fill value): with a non-zero fill value;
+    zarr-python itself (all fill value): with a non-zero fill value (NaN too, v2 and v3);
   * big-endian voxels (v2 and v3), a Fortran-order v2 array, v3 with v2-style chunk keys,
     and an image-level coordinateTransformations (scale and translation after the
     datasets').
 """
 
 import json
-import shutil
 import warnings
 from dataclasses import dataclass, field
 

@@ -2,10 +2,12 @@
 //! hold, before a codec allocates for it.
 //!
 //! zarrs' zstd codec allocates the frame's declared content size at once, so one damaged
-//! byte in a chunk's frame header could ask for exabytes. The adapter reads that size from
-//! every zstd frame fetched and refuses one above the store's largest chunk. (A gzip stream
-//! grows only as it decodes, at most about 1032 times its size; blosc's header caps its
-//! claim at 2 GiB and the codec checks it against the buffer.)
+//! byte in a chunk's frame header could ask for exabytes; its gzip codec inflates a stream
+//! to its end whatever it holds (half a megabyte of gzip can hold 512 MiB of zeros). The
+//! adapter reads the declared size of every zstd frame fetched, and inflates every gzip
+//! stream into a small buffer counting its bytes, and refuses one above the store's largest
+//! chunk before zarrs decodes it (the count costs a second inflate of gzip chunks). blosc's
+//! header caps its claim at 2 GiB and the codec checks it against the buffer.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -38,12 +40,17 @@ impl GuardedStore {
     /// Checks one value.
     fn check(&self, key: &StoreKey, value: &Bytes) -> Result<(), StorageError> {
         let cap = self.cap.load(Ordering::Relaxed);
-        match zstd_content_size(value) {
-            Some(size) if size > cap => Err(StorageError::Other(format!(
+        if let Some(size) = zstd_content_size(value).filter(|&s| s > cap) {
+            return Err(StorageError::Other(format!(
                 "{key}: a zstd frame declares {size} bytes, more than a chunk of this store holds ({cap}): the chunk is damaged"
-            ))),
-            _ => Ok(()),
+            )));
         }
+        if gzip_exceeds(value, cap) {
+            return Err(StorageError::Other(format!(
+                "{key}: a gzip stream inflates to more than a chunk of this store holds ({cap} bytes): the chunk is damaged"
+            )));
+        }
+        Ok(())
     }
 }
 
@@ -74,6 +81,29 @@ pub(crate) fn zstd_content_size(b: &[u8]) -> Option<u64> {
     v[..size_bytes].copy_from_slice(field);
     let value = u64::from_le_bytes(v);
     Some(if size_bytes == 2 { value + 256 } else { value })
+}
+
+/// True when `b` is a gzip stream that inflates to more than `cap` bytes (counted in a small
+/// buffer, never held). Bytes that start like gzip but do not inflate are left to the codec.
+pub(crate) fn gzip_exceeds(b: &[u8], cap: u64) -> bool {
+    use std::io::Read;
+    if b.len() < 18 || b[..3] != [0x1f, 0x8b, 0x08] {
+        return false;
+    }
+    let mut decoder = flate2::read::GzDecoder::new(b);
+    let mut buffer = vec![0u8; 64 << 10];
+    let mut total = 0u64;
+    loop {
+        match decoder.read(&mut buffer) {
+            Ok(0) | Err(_) => return false,
+            Ok(n) => {
+                total += n as u64;
+                if total > cap {
+                    return true;
+                }
+            }
+        }
+    }
 }
 
 impl ReadableStorageTraits for GuardedStore {
@@ -124,5 +154,16 @@ mod tests {
         assert_eq!(zstd_content_size(&[0x28, 0xB5, 0x2F, 0xFD, 0x60, 0x01, 0x00]), Some(257));
         assert_eq!(zstd_content_size(&[0x28, 0xB5, 0x2F, 0xFD, 0x00, 0x58]), None);
         assert_eq!(zstd_content_size(b"not zstd"), None);
+    }
+
+    #[test]
+    fn gzip_streams_are_counted_not_held() {
+        use std::io::Write;
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+        gz.write_all(&vec![0u8; 1 << 20]).unwrap();
+        let stream = gz.finish().unwrap();
+        assert!(gzip_exceeds(&stream, 4096));
+        assert!(!gzip_exceeds(&stream, 1 << 20));
+        assert!(!gzip_exceeds(b"\x1f\x8b\x08 but not a gzip stream at all", 1));
     }
 }

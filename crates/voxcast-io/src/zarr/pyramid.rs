@@ -14,6 +14,7 @@ use zarrs::storage::storage_adapter::performance_metrics::PerformanceMetricsStor
 use super::guard::GuardedStore;
 use super::multiscales::{Axis, AxisKind, LevelMeta, Multiscales};
 use crate::limits::Limits;
+use crate::scalar::ScalarType;
 use crate::IoError;
 
 /// The store under every array: the file system behind zarrs' storage traits (an HTTP or
@@ -41,7 +42,7 @@ pub struct Pyramid {
     images: usize,
     axes: Vec<Axis>,
     levels: Vec<Level>,
-    voxel_type: VoxelType,
+    stored: ScalarType,
 }
 
 impl std::fmt::Debug for Pyramid {
@@ -49,7 +50,7 @@ impl std::fmt::Debug for Pyramid {
         f.debug_struct("Pyramid")
             .field("path", &self.path)
             .field("levels", &self.levels.len())
-            .field("voxel_type", &self.voxel_type)
+            .field("stored", &self.stored)
             .finish()
     }
 }
@@ -119,9 +120,10 @@ impl Pyramid {
             let t = level_type(path, i, &array)?;
             if voxel_type.is_some_and(|v| v != t) {
                 return Err(header(format!(
-                    "level {i} ('{}') holds {t} but level 0 holds {}",
+                    "level {i} ('{}') holds {} but level 0 holds {}",
                     meta.path,
-                    voxel_type.unwrap_or(t)
+                    t.name(),
+                    voxel_type.unwrap_or(t).name()
                 )));
             }
             voxel_type = Some(t);
@@ -130,8 +132,7 @@ impl Pyramid {
             levels.push(Level { meta, array, geometry });
         }
         check_levels(path, &axes, &levels)?;
-        let voxel_type =
-            voxel_type.ok_or_else(|| header("the multiscales name no level".into()))?;
+        let stored = voxel_type.ok_or_else(|| header("the multiscales name no level".into()))?;
         guard.set_cap(cap);
         store.reset();
         Ok(Pyramid {
@@ -143,7 +144,7 @@ impl Pyramid {
             images,
             axes,
             levels,
-            voxel_type,
+            stored,
         })
     }
 
@@ -167,9 +168,16 @@ impl Pyramid {
         self.levels.iter().map(|l| l.geometry.clone()).collect()
     }
 
-    /// The voxel type (the same at every level).
+    /// The type the arrays store (the same at every level).
+    pub fn stored_type(&self) -> ScalarType {
+        self.stored
+    }
+
+    /// The voxel type a box of any level reads as: the stored type where voxcast keeps it
+    /// (u8, u16, i16, f32), else f32 (a whole level converts by its values instead:
+    /// [`LevelRegions::read_all`]).
     pub fn voxel_type(&self) -> VoxelType {
-        self.voxel_type
+        self.stored.native().unwrap_or(VoxelType::F32)
     }
 
     /// The axes in the arrays' order.
@@ -298,9 +306,9 @@ impl LevelRegions<'_> {
         self.pyramid.geometry(self.level)
     }
 
-    /// The voxel type.
+    /// The voxel type a box reads as ([`Pyramid::voxel_type`]).
     pub fn voxel_type(&self) -> VoxelType {
-        self.pyramid.voxel_type
+        self.pyramid.voxel_type()
     }
 
     /// The store.
@@ -308,11 +316,14 @@ impl LevelRegions<'_> {
         self.pyramid
     }
 
-    /// The whole level, its bytes checked against `limits` first.
+    /// The whole level, its bytes (as stored) checked against `limits` first. A type voxcast
+    /// does not keep converts by the rule of [`crate::scalar`] (by its values: an int32 CT
+    /// becomes i16).
     pub fn read_all(&self, limits: &Limits) -> Result<Volume, IoError> {
         let dims = self.geometry().dims();
         let what = format!("level {}", self.level);
-        limits.check_volume(&self.pyramid.path, dims, self.voxel_type().size_bytes()).map_err(
+        let stored = self.pyramid.stored;
+        limits.check_volume(&self.pyramid.path, dims, stored.size_bytes()).map_err(
             |e| match e {
                 IoError::LimitExceeded { path, requested, limit, unit, .. } => {
                     IoError::LimitExceeded { path, what, requested, limit, unit }
@@ -320,16 +331,20 @@ impl LevelRegions<'_> {
                 other => other,
             },
         )?;
-        self.read_region(&dims.map(|n| 0..n))
+        let all = dims.map(|n| 0..n);
+        if stored.native().is_some() {
+            return self.read_region(&all);
+        }
+        let bytes = self.read_bytes(&all)?;
+        let data = crate::scalar::decode_scalars(&bytes, stored, crate::raw::Endian::Little);
+        let g = self.geometry().clone();
+        Ok(Volume::new(g, data)?)
     }
 
-    /// The voxels of `region` (half-open per axis x, y, z, inside the level's dims) as a
-    /// volume placed where they lie; only the chunks that hold them are read, a missing chunk
-    /// reading as the fill value.
-    pub fn read_region(&self, region: &[Range<usize>; 3]) -> Result<Volume, IoError> {
+    /// The subset of the arrays that `region` of this level, channel and frame is.
+    fn subset(&self, region: &[Range<usize>; 3]) -> Result<ArraySubset, IoError> {
         let p = self.pyramid;
-        let level = &p.levels[self.level];
-        let dims = level.geometry.dims();
+        let dims = p.levels[self.level].geometry.dims();
         if region.iter().zip(dims).any(|(r, n)| r.start >= r.end || r.end > n) {
             return Err(IoError::InvalidRequest {
                 path: p.path.clone(),
@@ -365,16 +380,64 @@ impl LevelRegions<'_> {
                 }
             })
             .collect();
-        let subset = ArraySubset::new_with_ranges(&ranges);
-        let fail = |e: zarrs::array::ArrayError| {
-            IoError::data(
-                &p.path,
-                &format!("level {} ('{}')", self.level, level.meta.path),
-                one_line(&e.to_string()),
-            )
-        };
+        Ok(ArraySubset::new_with_ranges(&ranges))
+    }
+
+    /// The error of a failed read.
+    fn failure(&self, e: zarrs::array::ArrayError) -> IoError {
+        let p = self.pyramid;
+        IoError::data(
+            &p.path,
+            &format!("level {} ('{}')", self.level, p.levels[self.level].meta.path),
+            one_line(&e.to_string()),
+        )
+    }
+
+    /// The little-endian bytes of `region` in the stored type (x fastest).
+    fn read_bytes(&self, region: &[Range<usize>; 3]) -> Result<Vec<u8>, IoError> {
+        let subset = self.subset(region)?;
+        let a = &self.pyramid.levels[self.level].array;
+        let f = |e| self.failure(e);
+        macro_rules! le {
+            ($t:ty) => {
+                a.retrieve_array_subset::<Vec<$t>>(&subset)
+                    .map_err(f)?
+                    .iter()
+                    .flat_map(|v| v.to_le_bytes())
+                    .collect()
+            };
+        }
+        Ok(match self.pyramid.stored {
+            ScalarType::I8 => le!(i8),
+            ScalarType::U8 => le!(u8),
+            ScalarType::I16 => le!(i16),
+            ScalarType::U16 => le!(u16),
+            ScalarType::I32 => le!(i32),
+            ScalarType::U32 => le!(u32),
+            ScalarType::I64 => le!(i64),
+            ScalarType::U64 => le!(u64),
+            ScalarType::F32 => le!(f32),
+            ScalarType::F64 => le!(f64),
+        })
+    }
+
+    /// The voxels of `region` (half-open per axis x, y, z, inside the level's dims) as a
+    /// volume placed where they lie; only the chunks that hold them are read, a missing chunk
+    /// reading as the fill value.
+    pub fn read_region(&self, region: &[Range<usize>; 3]) -> Result<Volume, IoError> {
+        let p = self.pyramid;
+        let level = &p.levels[self.level];
+        let subset = self.subset(region)?;
+        let fail = |e| self.failure(e);
+        if p.stored.native().is_none() {
+            // Read as f32, exactly for every type but the widest integers and f64.
+            let bytes = self.read_bytes(region)?;
+            let data = crate::scalar::decode_scalars(&bytes, p.stored, crate::raw::Endian::Little);
+            let values: Vec<f32> = (0..data.len()).map(|i| data.value_f32(i)).collect();
+            return self.placed(region, VoxelData::F32(values.into()));
+        }
         let a = &level.array;
-        let data = match p.voxel_type {
+        let data = match p.voxel_type() {
             VoxelType::U8 => {
                 VoxelData::U8(a.retrieve_array_subset::<Vec<u8>>(&subset).map_err(fail)?.into())
             }
@@ -388,7 +451,12 @@ impl LevelRegions<'_> {
                 VoxelData::F32(a.retrieve_array_subset::<Vec<f32>>(&subset).map_err(fail)?.into())
             }
         };
-        let g = &level.geometry;
+        self.placed(region, data)
+    }
+
+    /// `data`, the voxels of `region`, as a volume placed where they lie.
+    fn placed(&self, region: &[Range<usize>; 3], data: VoxelData) -> Result<Volume, IoError> {
+        let g = &self.pyramid.levels[self.level].geometry;
         let corner = glam::DVec3::new(
             region[0].start as f64,
             region[1].start as f64,
@@ -442,24 +510,28 @@ fn plain_axes(path: &Path, array: &Array<Store>) -> Result<Vec<Axis>, IoError> {
         .collect())
 }
 
-/// The voxel type of level `i`'s array; others are refused.
-fn level_type(path: &Path, i: usize, array: &Array<Store>) -> Result<VoxelType, IoError> {
+/// The type level `i`'s array stores; types other than integers and f32/f64 are refused.
+fn level_type(path: &Path, i: usize, array: &Array<Store>) -> Result<ScalarType, IoError> {
     let t = array.data_type();
-    Ok(if *t == data_type::uint8() {
-        VoxelType::U8
-    } else if *t == data_type::uint16() {
-        VoxelType::U16
-    } else if *t == data_type::int16() {
-        VoxelType::I16
-    } else if *t == data_type::float32() {
-        VoxelType::F32
-    } else {
-        return Err(IoError::unsupported_field(
+    let types = [
+        (data_type::int8(), ScalarType::I8),
+        (data_type::uint8(), ScalarType::U8),
+        (data_type::int16(), ScalarType::I16),
+        (data_type::uint16(), ScalarType::U16),
+        (data_type::int32(), ScalarType::I32),
+        (data_type::uint32(), ScalarType::U32),
+        (data_type::int64(), ScalarType::I64),
+        (data_type::uint64(), ScalarType::U64),
+        (data_type::float32(), ScalarType::F32),
+        (data_type::float64(), ScalarType::F64),
+    ];
+    types.into_iter().find(|(d, _)| d == t).map(|(_, s)| s).ok_or_else(|| {
+        IoError::unsupported_field(
             path,
             &format!("level {i}: data type"),
             t.to_string(),
-            "voxcast keeps uint8, uint16, int16 and float32 voxels: convert to one of them",
-        ));
+            "voxcast reads integers of 8 to 64 bits and float32/float64",
+        )
     })
 }
 
@@ -517,7 +589,12 @@ fn level_geometry(
 /// Refuses a level whose decoded chunk (the inner chunk of a shard) would take more than
 /// [`MAX_CHUNK_BYTES`], or whose shards hold absurdly many inner chunks; returns the most
 /// bytes one stored value of the level may decode to (a whole shard with its index).
-fn check_chunks(path: &Path, i: usize, array: &Array<Store>, t: VoxelType) -> Result<u64, IoError> {
+fn check_chunks(
+    path: &Path,
+    i: usize,
+    array: &Array<Store>,
+    t: ScalarType,
+) -> Result<u64, IoError> {
     let zeros = vec![0; array.dimensionality()];
     let outer = array.chunk_shape(&zeros).map_err(|e| {
         IoError::header(path, "chunk_grid", format!("level {i}: {}", one_line(&e.to_string())))
@@ -567,4 +644,46 @@ fn check_levels(path: &Path, axes: &[Axis], levels: &[Level]) -> Result<(), IoEr
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use zarrs::array::ArrayBuilder;
+
+    /// A plain Zarr v3 array of `values` (shape z, y, x) in `dir`.
+    fn plain(dir: &Path, values: &[i32]) {
+        let _ = std::fs::remove_dir_all(dir);
+        std::fs::create_dir_all(dir).unwrap();
+        let store = Arc::new(zarrs::filesystem::FilesystemStore::new(dir).unwrap());
+        let array = ArrayBuilder::new(vec![2, 3, 4], vec![2, 2, 2], data_type::int32(), 0i32)
+            .build(store, "/")
+            .unwrap();
+        array.store_metadata().unwrap();
+        array
+            .store_array_subset(&ArraySubset::new_with_ranges(&[0..2, 0..3, 0..4]), values)
+            .unwrap();
+    }
+
+    #[test]
+    fn plain_arrays_open_with_unit_spacing_and_convert_other_types_by_value() {
+        let dir = std::env::temp_dir().join(format!("voxcast-zarr-plain-{}", std::process::id()));
+        let values: Vec<i32> = (0..24).map(|i| i * 100 - 1000).collect();
+        plain(&dir, &values);
+        let p = Pyramid::open(&dir).unwrap();
+        assert_eq!(p.levels(), 1);
+        assert_eq!(p.ngff_version(), None);
+        assert_eq!(p.geometry(0).dims(), [4, 3, 2]);
+        assert_eq!(p.geometry(0).spacing(), [1.0; 3]);
+        let v = p.select(0, None, None).unwrap().read_all(&Limits::default()).unwrap();
+        // int32 values within i16's range become i16, exactly, x fastest.
+        let expect: Vec<i16> = values.iter().map(|&x| x as i16).collect();
+        assert_eq!(v.data(), &VoxelData::I16(expect.into()));
+        // A box of it reads as f32.
+        let b = p.select(0, None, None).unwrap().read_region(&[1..3, 0..1, 1..2]).unwrap();
+        assert_eq!(b.data(), &VoxelData::F32(vec![300.0f32, 400.0].into()));
+        // A channel that does not exist.
+        assert!(p.select(0, Some(1), None).unwrap_err().to_string().contains("channel 1"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
