@@ -134,7 +134,7 @@ fn a_2_gib_raw_file_renders_out_of_core_within_the_memory_limit() {
     let input = dir.join("ball_1024x1024x1024_u16.raw");
     sparse_ball(&input);
     let cache = dir.join("cache");
-    let render = |limit: &str, out: &Path| {
+    let render_from = |input: &Path, limit: &str, out: &Path| {
         let mut c = Command::new(env!("CARGO_BIN_EXE_voxcast"));
         c.env("VOXCAST_CACHE", &cache).args([
             "render",
@@ -160,8 +160,9 @@ fn a_2_gib_raw_file_renders_out_of_core_within_the_memory_limit() {
         ]);
         let m = run_measured(&mut c).unwrap();
         assert!(m.status.success(), "{}", String::from_utf8_lossy(&m.stderr));
-        m.peak_bytes
+        (m.peak_bytes, String::from_utf8_lossy(&m.stderr).into_owned())
     };
+    let render = |limit: &str, out: &Path| render_from(&input, limit, out).0;
     let (bricked, whole) = (dir.join("bricked.png"), dir.join("whole.png"));
     let peak = render("512M", &bricked);
     println!("out of core: peak resident memory {} MiB", peak >> 20);
@@ -216,6 +217,25 @@ fn a_2_gib_raw_file_renders_out_of_core_within_the_memory_limit() {
     assert_eq!(&bytes[body..body + 2], &[0x1f, 0x8b], "a gzip stream");
     let inflated = u32::from_le_bytes(bytes[bytes.len() - 4..].try_into().unwrap());
     assert_eq!(inflated, (2u64 << 30) as u32, "the stream inflates to 2 GiB (mod 2^32)");
+    std::fs::remove_file(&nrrd).unwrap();
+    // OME-Zarr: the pyramid written in a stream, level 0 rendered out of core from the chunks
+    // each brick needs: the same picture.
+    let zarr = dir.join("ball.ome.zarr");
+    let started = std::time::Instant::now();
+    streamed(&["convert", input.to_str().unwrap(), zarr.to_str().unwrap(), "--chunk", "128"]);
+    println!("convert to OME-Zarr: {:.0} MB/s", 2147.5 / started.elapsed().as_secs_f64());
+    let from_zarr = dir.join("zarr.png");
+    let started = std::time::Instant::now();
+    let (peak, report) = render_from(&zarr, "512M", &from_zarr);
+    println!(
+        "OME-Zarr level 0 out of core: {:.1} s, peak {} MiB; {}",
+        started.elapsed().as_secs_f64(),
+        peak >> 20,
+        report.trim()
+    );
+    assert!(peak < 768 << 20, "peak resident memory {} MiB", peak >> 20);
+    let d = png16_difference(&from_zarr, &whole);
+    assert!(d <= 2, "OME-Zarr out of core differs from in memory by {d}/65535");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -42,6 +42,11 @@ pub trait Regions: Sync {
     fn space(&self) -> Option<crate::AnatomicalSpace> {
         None
     }
+    /// The side along y and z of the tiles a pass over every voxel should read
+    /// ([`for_each_tile`]): a chunked source's chunk side, so that each chunk decodes once.
+    fn tile_side(&self) -> usize {
+        TILE
+    }
 }
 
 /// The summary of `source` for `grid` with `ghost` layers per brick: from the cache folder
@@ -79,15 +84,17 @@ pub fn summary(
 /// and z): a 64 × 64 × nx tile of a 4096-wide u16 volume takes 32 MiB.
 const TILE: usize = 64;
 
-/// Calls `each` with every tile of `source` in turn (x whole, [`TILE`] along y and z).
+/// Calls `each` with every tile of `source` in turn (x whole, [`Regions::tile_side`] along y
+/// and z).
 pub fn for_each_tile(
     source: &dyn Regions,
     mut each: impl FnMut(&[Range<usize>; 3], &Volume) -> Result<(), IoError>,
 ) -> Result<(), IoError> {
     let [nx, ny, nz] = source.geometry().dims();
-    for z in (0..nz).step_by(TILE) {
-        for y in (0..ny).step_by(TILE) {
-            let tile = [0..nx, y..(y + TILE).min(ny), z..(z + TILE).min(nz)];
+    let side = source.tile_side().max(1);
+    for z in (0..nz).step_by(side) {
+        for y in (0..ny).step_by(side) {
+            let tile = [0..nx, y..(y + side).min(ny), z..(z + side).min(nz)];
             let v = source.read_region(&tile)?;
             each(&tile, &v)?;
         }

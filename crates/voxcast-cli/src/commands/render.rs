@@ -45,10 +45,17 @@ impl RenderCommand {
         self.across.refuse_without_mpirun()?;
         let scene = load(&self.scene, self.scene_file.as_deref())?;
         let (limit, _) = crate::large::memory_limit(self.memory_limit);
-        let pyramid = crate::levels::open(&scene)?;
+        let mut pyramid = crate::levels::open(&scene)?;
         let scene = crate::levels::resolve(&scene, pyramid.as_ref())?;
-        if let Some(p) = &pyramid {
+        if let Some(p) = pyramid.as_mut() {
             let volume = if crate::levels::oversized(&scene, p, limit)? {
+                // Bricks and their ghosts share chunks: a quarter of the limit keeps them,
+                // where it holds the 27 chunks a brick's read may hold at once.
+                let chunk = crate::levels::selected(&scene, p)?.chunk_bytes();
+                if limit / 4 >= 27 * chunk {
+                    p.set_chunk_cache(limit / 4);
+                }
+                let p = &*p;
                 let level = crate::levels::selected(&scene, p)?;
                 let (image, _stats, explicit) =
                     with_threads(self.threads, || crate::large::render(&scene, &level, limit))??;

@@ -5,11 +5,17 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use std::sync::OnceLock;
 use voxcast::volume::{Geometry, VoxelData, VoxelType};
 use voxcast::Volume;
-use zarrs::array::{data_type, Array, ArrayShardedExt, ArraySubset};
+
+use zarrs::array::chunk_cache::{ChunkCache, ChunkCacheDecodedLruSizeLimit};
+use zarrs::array::{
+    data_type, Array, ArrayError, ArrayShardedExt, ArraySubset, CodecOptions, FromArrayBytes,
+};
 use zarrs::group::Group;
 use zarrs::storage::storage_adapter::performance_metrics::PerformanceMetricsStorageAdapter;
+use zarrs::storage::ReadableStorageTraits;
 
 use super::guard::GuardedStore;
 use super::multiscales::{Axis, AxisKind, LevelMeta, Multiscales};
@@ -25,11 +31,37 @@ pub(crate) type Store = PerformanceMetricsStorageAdapter<GuardedStore>;
 /// The most bytes one decoded chunk (the inner chunk of a shard) may take.
 pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
 
-/// One level: its metadata, its array and its grid.
+/// A level's array, its store behind zarrs' storage trait.
+type LevelArray = Array<dyn ReadableStorageTraits>;
+
+/// One level: its metadata, its array, its grid, and (once asked for) its cache of decoded
+/// chunks.
 struct Level {
     meta: LevelMeta,
-    array: Array<Store>,
+    array: Arc<LevelArray>,
     geometry: Geometry,
+    cache: OnceLock<Option<ChunkCacheDecodedLruSizeLimit>>,
+}
+
+impl Level {
+    /// The cache of decoded chunks, of `bytes`; none where `bytes` is 0 or the level is
+    /// sharded (a decoded shard may be larger than the cache).
+    fn cache(&self, bytes: u64) -> Option<&ChunkCacheDecodedLruSizeLimit> {
+        self.cache
+            .get_or_init(|| {
+                (bytes > 0 && !self.array.is_sharded())
+                    .then(|| ChunkCacheDecodedLruSizeLimit::new(self.array.clone(), bytes))
+            })
+            .as_ref()
+    }
+
+    /// The elements of `subset`, through the cache where there is one.
+    fn fetch<T: FromArrayBytes>(&self, subset: &ArraySubset, cache: u64) -> Result<T, ArrayError> {
+        match self.cache(cache) {
+            Some(c) => c.retrieve_array_subset::<T>(subset, &CodecOptions::default()),
+            None => self.array.retrieve_array_subset::<T>(subset),
+        }
+    }
 }
 
 /// An OME-Zarr multiscale image, or a plain Zarr array as a one-level pyramid.
@@ -43,6 +75,7 @@ pub struct Pyramid {
     axes: Vec<Axis>,
     levels: Vec<Level>,
     stored: ScalarType,
+    cache_bytes: u64,
 }
 
 impl std::fmt::Debug for Pyramid {
@@ -93,7 +126,8 @@ impl Pyramid {
         };
         let zarr_format = if v3 { 3 } else { 2 };
         let (ngff, name, images, axes, metas) = if is_array {
-            let array = Array::open(store.clone(), "/").map_err(|e| header(e.to_string()))?;
+            let storage: Arc<dyn ReadableStorageTraits> = store.clone();
+            let array = Array::open(storage, "/").map_err(|e| header(e.to_string()))?;
             let axes = plain_axes(path, &array)?;
             let n = axes.len();
             let meta =
@@ -115,7 +149,8 @@ impl Pyramid {
         let mut cap = 0u64;
         for (i, meta) in metas.into_iter().enumerate() {
             let key = format!("/{}", meta.path.trim_matches('/'));
-            let array = Array::open(store.clone(), &key)
+            let storage: Arc<dyn ReadableStorageTraits> = store.clone();
+            let array = Array::open(storage, &key)
                 .map_err(|e| header(format!("level {i} ('{}'): {e}", meta.path)))?;
             let t = level_type(path, i, &array)?;
             if voxel_type.is_some_and(|v| v != t) {
@@ -129,7 +164,7 @@ impl Pyramid {
             voxel_type = Some(t);
             let geometry = level_geometry(path, i, &axes, &meta, array.shape())?;
             cap = cap.max(check_chunks(path, i, &array, t)?);
-            levels.push(Level { meta, array, geometry });
+            levels.push(Level { meta, array: Arc::new(array), geometry, cache: OnceLock::new() });
         }
         check_levels(path, &axes, &levels)?;
         let stored = voxel_type.ok_or_else(|| header("the multiscales name no level".into()))?;
@@ -145,6 +180,7 @@ impl Pyramid {
             axes,
             levels,
             stored,
+            cache_bytes: 0,
         })
     }
 
@@ -240,6 +276,13 @@ impl Pyramid {
         self.store.reads() as u64
     }
 
+    /// Keeps up to `bytes` of decoded chunks per level (least recently used dropped first), so
+    /// that boxes that share chunks — bricks with their ghosts — decode each chunk once; 0 (the
+    /// default) keeps none. Sharded levels are not cached. Set before the first read.
+    pub fn set_chunk_cache(&mut self, bytes: u64) {
+        self.cache_bytes = bytes;
+    }
+
     /// Starts the counts of [`Pyramid::bytes_read`] again.
     pub fn reset_counts(&self) {
         self.store.reset();
@@ -309,6 +352,13 @@ impl LevelRegions<'_> {
     /// The voxel type a box reads as ([`Pyramid::voxel_type`]).
     pub fn voxel_type(&self) -> VoxelType {
         self.pyramid.voxel_type()
+    }
+
+    /// The bytes one decoded chunk of the level takes (the inner chunk where sharded).
+    pub fn chunk_bytes(&self) -> u64 {
+        let (_, _, chunks, inner) = self.pyramid.level_layout(self.level);
+        let n: u64 = inner.unwrap_or(chunks).iter().product();
+        n.saturating_mul(self.pyramid.stored.size_bytes() as u64)
     }
 
     /// The store.
@@ -396,11 +446,13 @@ impl LevelRegions<'_> {
     /// The little-endian bytes of `region` in the stored type (x fastest).
     fn read_bytes(&self, region: &[Range<usize>; 3]) -> Result<Vec<u8>, IoError> {
         let subset = self.subset(region)?;
-        let a = &self.pyramid.levels[self.level].array;
+        let level = &self.pyramid.levels[self.level];
+        let cache = self.pyramid.cache_bytes;
         let f = |e| self.failure(e);
         macro_rules! le {
             ($t:ty) => {
-                a.retrieve_array_subset::<Vec<$t>>(&subset)
+                level
+                    .fetch::<Vec<$t>>(&subset, cache)
                     .map_err(f)?
                     .iter()
                     .flat_map(|v| v.to_le_bytes())
@@ -436,19 +488,19 @@ impl LevelRegions<'_> {
             let values: Vec<f32> = (0..data.len()).map(|i| data.value_f32(i)).collect();
             return self.placed(region, VoxelData::F32(values.into()));
         }
-        let a = &level.array;
+        let c = p.cache_bytes;
         let data = match p.voxel_type() {
             VoxelType::U8 => {
-                VoxelData::U8(a.retrieve_array_subset::<Vec<u8>>(&subset).map_err(fail)?.into())
+                VoxelData::U8(level.fetch::<Vec<u8>>(&subset, c).map_err(fail)?.into())
             }
             VoxelType::U16 => {
-                VoxelData::U16(a.retrieve_array_subset::<Vec<u16>>(&subset).map_err(fail)?.into())
+                VoxelData::U16(level.fetch::<Vec<u16>>(&subset, c).map_err(fail)?.into())
             }
             VoxelType::I16 => {
-                VoxelData::I16(a.retrieve_array_subset::<Vec<i16>>(&subset).map_err(fail)?.into())
+                VoxelData::I16(level.fetch::<Vec<i16>>(&subset, c).map_err(fail)?.into())
             }
             VoxelType::F32 => {
-                VoxelData::F32(a.retrieve_array_subset::<Vec<f32>>(&subset).map_err(fail)?.into())
+                VoxelData::F32(level.fetch::<Vec<f32>>(&subset, c).map_err(fail)?.into())
             }
         };
         self.placed(region, data)
@@ -475,7 +527,7 @@ fn one_line(text: &str) -> String {
 
 /// A plain array's axes: named by its dimension names where it has them, else the last two or
 /// three are space (z, y, x) and those before them channel (`c`), or time then channel.
-fn plain_axes(path: &Path, array: &Array<Store>) -> Result<Vec<Axis>, IoError> {
+fn plain_axes(path: &Path, array: &LevelArray) -> Result<Vec<Axis>, IoError> {
     let n = array.dimensionality();
     let names: Vec<Option<String>> = match array.dimension_names() {
         Some(names) => names.iter().map(|d| d.as_ref().map(|s| s.to_string())).collect(),
@@ -511,7 +563,7 @@ fn plain_axes(path: &Path, array: &Array<Store>) -> Result<Vec<Axis>, IoError> {
 }
 
 /// The type level `i`'s array stores; types other than integers and f32/f64 are refused.
-fn level_type(path: &Path, i: usize, array: &Array<Store>) -> Result<ScalarType, IoError> {
+fn level_type(path: &Path, i: usize, array: &LevelArray) -> Result<ScalarType, IoError> {
     let t = array.data_type();
     let types = [
         (data_type::int8(), ScalarType::I8),
@@ -589,12 +641,7 @@ fn level_geometry(
 /// Refuses a level whose decoded chunk (the inner chunk of a shard) would take more than
 /// [`MAX_CHUNK_BYTES`], or whose shards hold absurdly many inner chunks; returns the most
 /// bytes one stored value of the level may decode to (a whole shard with its index).
-fn check_chunks(
-    path: &Path,
-    i: usize,
-    array: &Array<Store>,
-    t: ScalarType,
-) -> Result<u64, IoError> {
+fn check_chunks(path: &Path, i: usize, array: &LevelArray, t: ScalarType) -> Result<u64, IoError> {
     let zeros = vec![0; array.dimensionality()];
     let outer = array.chunk_shape(&zeros).map_err(|e| {
         IoError::header(path, "chunk_grid", format!("level {i}: {}", one_line(&e.to_string())))
