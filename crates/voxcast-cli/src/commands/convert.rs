@@ -16,6 +16,9 @@ use super::input::VolumeInput;
 pub struct ConvertCommand {
     #[command(flatten)]
     input: VolumeInput,
+    /// Multiscale input (OME-Zarr): the level to read, 0 the finest [default: 0]
+    #[arg(long, help_heading = "Input")]
+    level: Option<usize>,
     /// Output: .nrrd (attached header), .nii or .nii.gz (NIfTI-1), .raw (little-endian voxels), or .ome.zarr (an OME-Zarr 0.5 pyramid)
     output: PathBuf,
     /// NRRD output: raw or gzip
@@ -48,7 +51,8 @@ struct PyramidArgs {
 
 impl ConvertCommand {
     /// Reads and writes.
-    pub fn run(self) -> Result<()> {
+    pub fn run(mut self) -> Result<()> {
+        self.input.level = self.level;
         let name =
             self.output.file_name().and_then(|n| n.to_str()).unwrap_or("").to_ascii_lowercase();
         let (limit, _) = crate::large::memory_limit(self.memory_limit);

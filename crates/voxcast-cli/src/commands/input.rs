@@ -40,8 +40,9 @@ pub struct VolumeInput {
     /// Multi-channel input (OME-Zarr): the channel to read, from 0 [default: 0]
     #[arg(long, help_heading = "Input")]
     pub channel: Option<usize>,
-    /// Multiscale input (OME-Zarr): the level to read, 0 the finest [default: 0]
-    #[arg(long, help_heading = "Input")]
+    /// Multiscale input (OME-Zarr): the level to read, 0 the finest (set from the commands'
+    /// own `--level`: `slice` has a window level of that name)
+    #[arg(skip)]
     pub level: Option<usize>,
 }
 

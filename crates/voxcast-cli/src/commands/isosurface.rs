@@ -15,6 +15,9 @@ use super::input::VolumeInput;
 pub struct IsosurfaceCommand {
     #[command(flatten)]
     input: VolumeInput,
+    /// Multiscale input (OME-Zarr): the level to read, 0 the finest [default: 0]
+    #[arg(long, help_heading = "Input")]
+    level: Option<usize>,
     /// The iso value (data units); must lie within the data range
     #[arg(long, allow_hyphen_values = true)]
     iso: f64,
@@ -31,7 +34,8 @@ pub struct IsosurfaceCommand {
 
 impl IsosurfaceCommand {
     /// Extracts and writes the mesh; prints its size and the time taken to stderr.
-    pub fn run(self) -> Result<()> {
+    pub fn run(mut self) -> Result<()> {
+        self.input.level = self.level;
         let format = match MeshFormat::from_path(&self.output) {
             Some(MeshFormat::PlyBinary) if self.ascii => MeshFormat::PlyAscii,
             Some(f) => f,
