@@ -9,7 +9,10 @@
 //! - [`limits`]: the caps (image size, body size, concurrent renders) and the `--data-dir`
 //!   confinement;
 //! - [`scene`]: the scene options as the page sends them and as `voxcast render` reads them;
-//! - [`volumes`]: the opened volumes (the server's own, phantoms, files under the data dir);
+//! - [`volumes`]: the opened volumes (the server's own, phantoms, files and Zarr stores
+//!   under the data dir);
+//! - [`levels`]: each volume's levels of detail, finest first, read on demand;
+//! - [`lod`]: which level a frame draws (coarse while the user drags), and its settings there;
 //! - [`queue`]: the render queue — latest request wins per client, stale frames are dropped
 //!   before they start and cancelled between tiles while they run;
 //! - [`encode`]: PNG and JPEG;
@@ -26,7 +29,9 @@
 mod assets;
 pub mod encode;
 mod error;
+pub mod levels;
 pub mod limits;
+pub mod lod;
 pub mod queue;
 mod routes;
 pub mod scene;

@@ -28,7 +28,9 @@ pub struct Limits {
     /// Volumes kept open at once (the server's own is always kept).
     pub max_cached_volumes: usize,
     /// The most bytes of voxels a volume from the data dir may take (checked by the readers
-    /// before they allocate): a larger one answers 400.
+    /// before they allocate): a larger one answers 400. For a store from the data dir it
+    /// caps each level: a level over it is never read, and the finest level under it is the
+    /// finest drawn.
     pub max_volume_bytes: u64,
 }
 
@@ -68,7 +70,8 @@ pub fn canonical_data_dir(dir: &Path) -> Result<PathBuf, String> {
     Ok(canonical)
 }
 
-/// Resolves `name`, relative to the canonical `data_dir`, to a file inside it.
+/// Resolves `name`, relative to the canonical `data_dir`, to a file or a Zarr store (a
+/// folder) inside it.
 pub fn resolve_in(data_dir: &Path, name: &str) -> Result<PathBuf, ApiError> {
     let relative = check_relative(name)?;
     let joined = data_dir.join(relative);
@@ -77,8 +80,8 @@ pub fn resolve_in(data_dir: &Path, name: &str) -> Result<PathBuf, ApiError> {
     if !canonical.starts_with(data_dir) {
         return Err(ApiError::forbidden(format!("'{name}' lies outside the data dir")));
     }
-    if !canonical.is_file() {
-        return Err(ApiError::not_found(format!("'{name}' is not a file")));
+    if !canonical.is_file() && !voxcast_io::zarr::is_zarr(&canonical) {
+        return Err(ApiError::not_found(format!("'{name}' is not a file or a Zarr store")));
     }
     Ok(canonical)
 }

@@ -20,8 +20,8 @@ use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 use voxcast::camera::Camera;
 use voxcast::classify::TransferFunction;
 use voxcast::render::{render_cancellable, RenderError, RenderSettings};
+use voxcast::Volume;
 
-use crate::volumes::VolumeEntry;
 use crate::{ApiError, Limits};
 
 /// Client ids remembered before the idle ones are forgotten.
@@ -30,8 +30,8 @@ const MAX_CLIENTS: usize = 4096;
 /// One frame to render.
 #[derive(Debug, Clone)]
 pub struct RenderJob {
-    /// The volume.
-    pub volume: Arc<VolumeEntry>,
+    /// The volume sampled: the level of detail the frame draws.
+    pub volume: Arc<Volume>,
     /// Mode, step, shading, background, … (checked against the volume).
     pub settings: RenderSettings,
     /// The transfer function.
@@ -280,7 +280,7 @@ fn run_blocking(
 ) -> Result<Frame, ApiError> {
     let c = &inner.counters;
     let start = Instant::now();
-    let volume = &job.volume.volume;
+    let volume = &job.volume;
     let outcome =
         render_cancellable(volume, &job.camera, &job.tf, &job.settings, Some(&cancel.flag));
     let elapsed = start.elapsed();

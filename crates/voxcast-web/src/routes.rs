@@ -4,13 +4,19 @@
 //! | route | what |
 //! |---|---|
 //! | `GET /` , `GET /static/{file}` | the page |
-//! | `GET /api/info?volume=` | dims, value range, histogram, modes, presets, limits |
-//! | `GET /api/volumes` | the files under `--data-dir` |
+//! | `GET /api/info?volume=` | dims, value range, histogram, levels of detail, modes, presets, limits |
+//! | `GET /api/volumes` | the files and Zarr stores under `--data-dir` |
 //! | `GET /api/preset?name=&volume=` | a preset as voxcast TF JSON (data space) |
 //! | `POST /api/tf?volume=` | any TF file the CLI reads → voxcast TF JSON, or 400 |
-//! | `POST /api/render` | a [`FrameRequest`] → PNG/JPEG; headers `x-render-ms`, `x-image-size`, `x-seq` |
+//! | `POST /api/render` | a [`FrameRequest`] → PNG/JPEG; headers `x-render-ms`, `x-image-size`, `x-seq`, and the level drawn (below) |
 //! | `POST /api/scene` | a [`FrameRequest`] → `{scene, tf, tf_file}` for `voxcast render --scene-file` |
 //! | `GET /api/stats` | the render queue's counters |
+//!
+//! A frame draws one level of the volume's pyramid ([`crate::lod`]: a coarse one when the
+//! request says `interacting`) and says which: `x-voxcast-level: L/K` (level L of K, 0 the
+//! finest), `x-voxcast-level-dims: XxYxZ`, `x-voxcast-level-wanted: W` (the level it wanted);
+//! `x-voxcast-loading: W` while the wanted level is being read (a later frame draws it), and
+//! `x-voxcast-level-error` when reading it failed.
 
 use std::sync::Arc;
 
@@ -25,12 +31,14 @@ use serde_json::{json, Value};
 
 use voxcast::classify::{preset, TransferFunction, PRESET_NAMES};
 use voxcast::render::ModeKind;
-use voxcast_scene::{Scene, DEFAULT_SIZE};
+use voxcast_scene::{Resolved, Scene, DEFAULT_SIZE};
 
 use crate::encode::{encode, Format, DEFAULT_JPEG_QUALITY};
+use crate::levels::{LevelState, Levels};
 use crate::queue::RenderJob;
 use crate::scene::{bad, check_request, export, mode_options, SlicePlacement};
-use crate::{assets, ApiError, AppState};
+use crate::volumes::VolumeEntry;
+use crate::{assets, lod, ApiError, AppState};
 
 type Shared = State<Arc<AppState>>;
 
@@ -80,6 +88,10 @@ pub struct FrameRequest {
     pub seq: Option<u64>,
     /// The file name the exported scene gives its transfer function.
     pub tf_file: Option<String>,
+    /// True while the user moves the view (drags): the frame draws a coarse level of
+    /// detail; false or absent, the fine one ([`crate::lod`]).
+    #[serde(default)]
+    pub interacting: bool,
 }
 
 #[derive(Debug, Deserialize)]
@@ -114,24 +126,29 @@ async fn info(
 ) -> Result<Json<Value>, ApiError> {
     let Query(q) = q.map_err(query_rejection)?;
     let entry = s.volumes.get(q.volume.as_deref()).await?;
-    let v = &entry.volume;
-    let range = v.value_range();
+    let levels = &entry.levels;
+    let range = entry.range;
     let modes = ModeKind::ALL;
     let having = |f: fn(ModeKind) -> bool| -> Vec<ModeKind> {
         modes.iter().copied().filter(|&m| f(m)).collect()
     };
-    let g = v.geometry();
+    let g = levels.finest();
     let corners = g.world_corners();
     let lo = corners.iter().fold(corners[0], |a, c| a.min(*c));
     let hi = corners.iter().fold(corners[0], |a, c| a.max(*c));
     Ok(Json(json!({
         "title": entry.title,
         "volume": entry.name,
-        "dims": v.dims(),
-        "spacing": v.geometry().spacing(),
-        "type": v.voxel_type(),
+        "dims": g.dims(),
+        "spacing": g.spacing(),
+        "type": levels.voxel_type(),
         "range": range,
         "histogram": entry.histogram,
+        "histogram_level": entry.histogram_level,
+        "levels": level_list(levels),
+        "finest_level": levels.finest_available(),
+        "max_level_bytes": levels.max_bytes(),
+        "bytes_read": levels.bytes_read(),
         "modes": modes,
         "projections": having(ModeKind::is_projection),
         "raw_opacity": having(ModeKind::uses_raw_opacity),
@@ -147,6 +164,30 @@ async fn info(
     })))
 }
 
+/// Each level's grid, size and state, finest first.
+fn level_list(levels: &Levels) -> Vec<Value> {
+    let states = levels.states();
+    levels
+        .geometries()
+        .iter()
+        .zip(&states)
+        .enumerate()
+        .map(|(l, (g, state))| {
+            let mut entry = json!({
+                "level": l,
+                "dims": g.dims(),
+                "spacing": g.spacing(),
+                "bytes": levels.bytes(l),
+                "state": state.label(),
+            });
+            if let LevelState::Failed(why) = state {
+                entry["error"] = json!(why);
+            }
+            entry
+        })
+        .collect()
+}
+
 async fn volumes(State(s): Shared) -> Json<Value> {
     Json(json!({ "data_dir": s.volumes.has_data_dir(), "entries": s.volumes.list() }))
 }
@@ -157,7 +198,7 @@ async fn preset_tf(
 ) -> Result<Response, ApiError> {
     let Query(q) = q.map_err(query_rejection)?;
     let entry = s.volumes.get(q.volume.as_deref()).await?;
-    let range = entry.volume.value_range();
+    let range = entry.range;
     let tf = if q.name == GREY_RAMP {
         TransferFunction::grey_ramp(range.min, range.max)
     } else {
@@ -173,7 +214,7 @@ async fn normalize_tf(
 ) -> Result<Response, ApiError> {
     let Query(q) = q.map_err(query_rejection)?;
     let entry = s.volumes.get(q.volume.as_deref()).await?;
-    let range = entry.volume.value_range();
+    let range = entry.range;
     let tf = Scene::default().transfer_function(&range, Some(&body)).map_err(bad)?;
     Ok(json_text(tf.to_json_string()))
 }
@@ -186,13 +227,16 @@ async fn stats(State(s): Shared) -> Json<Value> {
     Json(json!(s.queue.stats()))
 }
 
-/// A request made ready: the job, and the scene it renders (the slice placement resolved).
+/// A request made ready: the volume, the scene it renders (the slice placement resolved),
+/// and the settings, camera and TF on level 0.
 struct Prepared {
-    job: RenderJob,
+    entry: Arc<VolumeEntry>,
     scene: Scene,
+    frame: Resolved,
 }
 
-/// Turns a request into a job: the volume, validated settings, camera, size and TF.
+/// Checks a request and resolves its scene on the volume's level 0: validated settings,
+/// the camera (framed on level 0, whatever level is drawn), size and TF.
 async fn prepare(s: &AppState, req: &FrameRequest) -> Result<Prepared, ApiError> {
     check_request(&req.scene)?;
     req.scene.check().map_err(bad)?;
@@ -200,8 +244,8 @@ async fn prepare(s: &AppState, req: &FrameRequest) -> Result<Prepared, ApiError>
     if req.client.as_ref().is_some_and(|c| c.len() > MAX_CLIENT_ID) {
         return Err(ApiError::bad_request(format!("client id longer than {MAX_CLIENT_ID}")));
     }
-    let volume = s.volumes.get(req.volume.as_deref()).await?;
-    let geometry = volume.volume.geometry();
+    let entry = s.volumes.get(req.volume.as_deref()).await?;
+    let finest = entry.levels.finest();
     let mut scene = req.scene.clone();
     if let Some(placement) = &req.slice {
         if scene.mode_kind() != ModeKind::Slice {
@@ -212,16 +256,63 @@ async fn prepare(s: &AppState, req: &FrameRequest) -> Result<Prepared, ApiError>
                 "give slice, or slice-origin and slice-normal, not both",
             ));
         }
-        let (origin, normal) = placement.resolve(geometry, &view)?;
+        let (origin, normal) = placement.resolve(finest, &view)?;
         (scene.slice_origin, scene.slice_normal) = (Some(origin), Some(normal));
     }
-    let size = scene.image_size(geometry).map_err(bad)?;
+    let size = scene.image_size(finest).map_err(bad)?;
     s.limits.check_size(size.0, size.1)?;
     let tf_text = req.tf.as_ref().map(Value::to_string);
-    let frame = scene.resolve(&volume.volume, tf_text.as_deref()).map_err(bad)?;
-    let (settings, camera, tf) = (frame.settings, frame.camera, frame.transfer);
-    let (client, seq) = (req.client.clone(), req.seq.unwrap_or(0));
-    Ok(Prepared { job: RenderJob { volume, settings, tf, camera, client, seq }, scene })
+    let frame = scene.resolve_parts(finest, &entry.range, tf_text.as_deref()).map_err(bad)?;
+    Ok(Prepared { entry, scene, frame })
+}
+
+/// The level a frame draws, and what its response says about it.
+struct Drawn {
+    job: RenderJob,
+    level: usize,
+    count: usize,
+    dims: [usize; 3],
+    wanted: usize,
+    loading: bool,
+    failed: Option<String>,
+}
+
+/// Picks the level a prepared frame draws: the one it wants where it is loaded, else the
+/// nearest loaded one (the wanted one then being read), skipping levels the settings do
+/// not fit (an isovalue outside a coarse level's range).
+fn pick_level(p: Prepared, req: &FrameRequest) -> Result<Drawn, ApiError> {
+    let levels = &p.entry.levels;
+    let finest = levels.finest();
+    let wanted = lod::wanted_level(levels.geometries(), &p.scene, &p.frame.camera, req.interacting)
+        .map_err(bad)?;
+    let candidates = levels.candidates(wanted);
+    let mut refusal = None;
+    for (level, volume) in candidates.order {
+        let settings = match lod::settings_on_level(&p.frame.settings, finest, &volume) {
+            Ok(settings) => settings,
+            Err(e) => {
+                refusal.get_or_insert(e);
+                continue;
+            }
+        };
+        let dims = volume.dims();
+        let tf = lod::pinned_transfer(p.frame.transfer.clone(), finest);
+        let (client, seq) = (req.client.clone(), req.seq.unwrap_or(0));
+        let camera = p.frame.camera.clone();
+        return Ok(Drawn {
+            job: RenderJob { volume, settings, tf, camera, client, seq },
+            level,
+            count: levels.count(),
+            dims,
+            wanted: candidates.wanted,
+            loading: candidates.loading,
+            failed: candidates.failed,
+        });
+    }
+    Err(ApiError::bad_request(match refusal {
+        Some(e) => e.to_string(),
+        None => "no level of the volume is in memory".to_string(),
+    }))
 }
 
 fn format_of(req: &FrameRequest) -> Result<Format, ApiError> {
@@ -242,9 +333,9 @@ async fn render(
 ) -> Result<Response, ApiError> {
     let Json(req) = body.map_err(json_rejection)?;
     let format = format_of(&req)?;
-    let job = prepare(&s, &req).await?.job;
-    let seq = job.seq;
-    let frame = s.queue.run(job).await?;
+    let drawn = pick_level(prepare(&s, &req).await?, &req)?;
+    let seq = drawn.job.seq;
+    let frame = s.queue.run(drawn.job).await?;
     let (w, h, ms) = (frame.width, frame.height, frame.render_ms);
     let bytes = tokio::task::spawn_blocking(move || encode(&frame.rgba, w, h, format))
         .await
@@ -262,6 +353,16 @@ async fn render(
     set("x-render-ms", format!("{ms:.1}"));
     set("x-image-size", format!("{w}x{h}"));
     set("x-seq", seq.to_string());
+    set("x-voxcast-level", format!("{}/{}", drawn.level, drawn.count));
+    let [x, y, z] = drawn.dims;
+    set("x-voxcast-level-dims", format!("{x}x{y}x{z}"));
+    set("x-voxcast-level-wanted", drawn.wanted.to_string());
+    if drawn.loading {
+        set("x-voxcast-loading", drawn.wanted.to_string());
+    }
+    if let Some(why) = drawn.failed {
+        set("x-voxcast-level-error", why);
+    }
     Ok(response)
 }
 
@@ -270,7 +371,7 @@ async fn scene(
     body: Result<Json<FrameRequest>, JsonRejection>,
 ) -> Result<Json<Value>, ApiError> {
     let Json(req) = body.map_err(json_rejection)?;
-    let Prepared { job, scene } = prepare(&s, &req).await?;
+    let Prepared { entry, scene, frame } = prepare(&s, &req).await?;
     let tf_file = req.tf_file.clone().unwrap_or_else(|| "voxcast-scene.tf.json".into());
     let plain = !tf_file.is_empty()
         && tf_file.len() <= 128
@@ -279,11 +380,11 @@ async fn scene(
     if !plain {
         return Err(ApiError::bad_request("tf-file must be a plain file name"));
     }
-    let volume = &job.volume;
-    let scene = export(&scene, &volume.scene_input, &volume.volume, &job.camera, &tf_file)?;
+    let finest = entry.levels.finest();
+    let scene = export(&scene, &entry.scene_input, finest, &entry.range, &frame.camera, &tf_file)?;
     Ok(Json(json!({
         "scene": scene,
-        "tf": job.tf.to_json_string(),
+        "tf": frame.transfer.to_json_string(),
         "tf_file": tf_file,
     })))
 }

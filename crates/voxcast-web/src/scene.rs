@@ -10,7 +10,6 @@ use serde_json::{json, Value};
 use voxcast::camera::{Camera, Orbit, Projection};
 use voxcast::render::ModeKind;
 use voxcast::volume::{Geometry, ValueRange};
-use voxcast::Volume;
 use voxcast_scene::{Scene, SceneError, View};
 
 use crate::ApiError;
@@ -173,7 +172,8 @@ impl SlicePlacement {
 }
 
 /// Refuses the keys a request may not carry: files are named by the server, not the page
-/// (the volume by `volume`, the transfer function inline).
+/// (the volume by `volume`, the transfer function inline), and the level of detail is the
+/// server's choice for each frame (`interacting` says which kind of frame it is).
 pub fn check_request(scene: &Scene) -> Result<(), ApiError> {
     let file_keys = [
         ("input", scene.input.is_some()),
@@ -186,8 +186,14 @@ pub fn check_request(scene: &Scene) -> Result<(), ApiError> {
         ("header-bytes", scene.header_bytes.is_some()),
         ("frame", scene.frame.is_some()),
         ("series", scene.series.is_some()),
+        ("channel", scene.channel.is_some()),
+        ("level", scene.level.is_some()),
     ];
     match file_keys.iter().find(|(_, set)| *set) {
+        Some(("level", _)) => Err(ApiError::bad_request(
+            "'level' is chosen by the server for each frame ('interacting': true asks for a \
+             coarse one)",
+        )),
         Some((name, _)) => Err(ApiError::bad_request(format!(
             "'{name}' is set by the server; name the volume with 'volume' and send the \
              transfer function inline"
@@ -197,20 +203,23 @@ pub fn check_request(scene: &Scene) -> Result<(), ApiError> {
 }
 
 /// The scene file for `voxcast render --scene-file`: `scene` with every default explicit
-/// (the slice plane too), the volume's `input` (and raw layout) from `input`, and `tf`
-/// naming the transfer-function file saved beside it.
+/// (the slice plane too) on level 0's grid `finest` with values in `range`, the volume's
+/// `input` (and raw layout) from `input`, and `tf` naming the transfer-function file saved
+/// beside it.
 pub fn export(
     scene: &Scene,
     input: &Scene,
-    volume: &Volume,
+    finest: &Geometry,
+    range: &ValueRange,
     camera: &Camera,
     tf_file: &str,
 ) -> Result<Scene, ApiError> {
-    let mut out = scene.explicit(volume, camera).map_err(bad)?;
+    let mut out = scene.explicit_parts(finest, range, camera).map_err(bad)?;
     out.input = input.input.clone();
     (out.dims, out.voxel_type, out.spacing) = (input.dims, input.voxel_type, input.spacing);
     (out.endian, out.header_bytes) = (input.endian, input.header_bytes);
     (out.frame, out.series) = (input.frame, input.series.clone());
+    out.channel = input.channel;
     out.tf = Some(tf_file.into());
     Ok(out)
 }
@@ -221,7 +230,13 @@ mod tests {
 
     #[test]
     fn requests_may_not_name_files() {
-        for body in [r#"{"input": "a.raw"}"#, r#"{"tf2d": "t.json"}"#, r#"{"frame": 1}"#] {
+        for body in [
+            r#"{"input": "a.raw"}"#,
+            r#"{"tf2d": "t.json"}"#,
+            r#"{"frame": 1}"#,
+            r#"{"level": 1}"#,
+            r#"{"channel": 0}"#,
+        ] {
             let scene = Scene::from_json_str(body).unwrap();
             assert!(check_request(&scene).is_err(), "{body}");
         }

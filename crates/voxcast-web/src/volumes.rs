@@ -1,17 +1,19 @@
 //! The volumes the page may show: the server's own (the `voxcast serve` input), small
-//! phantoms by name, and files under `--data-dir` (raw files whose layout is in the name,
-//! `name_XxYxZ_uint8.raw`, or any format voxcast-io reads). Opened volumes are kept, a few
-//! at a time, with their histogram.
+//! phantoms by name, and files and OME-Zarr/Zarr stores under `--data-dir` (raw files whose
+//! layout is in the name, `name_XxYxZ_uint8.raw`, any format voxcast-io reads, and store
+//! folders, listed as one volume each). Opened volumes are kept, a few at a time, each as a
+//! pyramid of levels ([`crate::levels`]) with one histogram.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use voxcast::phantom::PhantomSpec;
-use voxcast::volume::Histogram;
-use voxcast::Volume;
+use voxcast::volume::{Histogram, ValueRange};
 use voxcast_io::open::PHANTOM_PREFIX;
+use voxcast_io::zarr::is_zarr;
 use voxcast_io::{open_volume_with_limits, Endian, RawOptions};
 
+use crate::levels::Levels;
 use crate::limits::{canonical_data_dir, resolve_in};
 use crate::{ApiError, Limits, WebError};
 use voxcast_scene::Scene;
@@ -30,10 +32,16 @@ pub struct VolumeEntry {
     pub name: String,
     /// What the page shows as its title.
     pub title: String,
-    /// The voxels.
-    pub volume: Volume,
-    /// Its histogram over its value range ([`HISTOGRAM_BINS`] bins).
+    /// Its levels, finest first.
+    pub levels: Arc<Levels>,
+    /// The histogram ([`HISTOGRAM_BINS`] bins) of the level read first: level 0 of an
+    /// in-memory volume, the coarsest level of a store.
     pub histogram: Histogram,
+    /// That level.
+    pub histogram_level: usize,
+    /// That level's value range: the range the page's controls and the presets span (a
+    /// coarser level's range lies inside a finer one's, since its voxels are block means).
+    pub range: ValueRange,
     /// The `input` and raw-layout fields that make `voxcast render` open the same volume.
     pub scene_input: Scene,
 }
@@ -145,7 +153,9 @@ impl VolumeStore {
         Ok((path.to_string_lossy().into_owned(), RawOptions::default()))
     }
 
-    /// The files under the data dir, relative, sorted (empty without a data dir).
+    /// The files and stores under the data dir, relative, sorted (empty without a data
+    /// dir). A store folder (one holding `zarr.json`, `.zgroup` or `.zarray`) is listed as
+    /// one volume, and not looked into.
     pub fn list(&self) -> Vec<String> {
         let mut out = Vec::new();
         if let Some(dir) = &self.data_dir {
@@ -173,9 +183,12 @@ fn walk(root: &Path, dir: &Path, depth: usize, out: &mut Vec<String>) {
             continue;
         }
         let path = entry.path();
-        if kind.is_dir() && depth + 1 < MAX_DEPTH {
-            walk(root, &path, depth + 1, out);
-        } else if kind.is_file() {
+        let store = kind.is_dir() && is_zarr(&path);
+        if kind.is_dir() && !store {
+            if depth + 1 < MAX_DEPTH {
+                walk(root, &path, depth + 1, out);
+            }
+        } else if kind.is_file() || store {
             if let Ok(rel) = path.strip_prefix(root) {
                 let parts: Vec<_> = rel.iter().map(|p| p.to_string_lossy()).collect();
                 out.push(parts.join("/"));
@@ -184,18 +197,39 @@ fn walk(root: &Path, dir: &Path, depth: usize, out: &mut Vec<String>) {
     }
 }
 
-/// Opens a volume and computes what the page needs of it.
+/// Opens a volume as a pyramid and computes what the page needs of it: a store's levels
+/// (its coarsest read now, each within `limits.max_bytes`), or the volume read whole and its
+/// coarser levels built in memory.
 fn load(
     name: String,
     input: &str,
     raw: &RawOptions,
     limits: &voxcast_io::Limits,
 ) -> Result<VolumeEntry, String> {
-    let volume = open_volume_with_limits(input, raw, limits).map_err(|e| e.to_string())?;
-    let histogram = volume.histogram(HISTOGRAM_BINS);
+    let store = !input.starts_with(PHANTOM_PREFIX) && is_zarr(Path::new(input));
+    let levels = if store {
+        Levels::zarr(Path::new(input), raw.channel, raw.frame, limits.max_bytes)?
+    } else {
+        let volume = open_volume_with_limits(input, raw, limits).map_err(|e| e.to_string())?;
+        Levels::in_memory(volume)
+    };
+    let histogram_level = if store { levels.count() - 1 } else { 0 };
+    let first = levels
+        .loaded(histogram_level)
+        .ok_or_else(|| format!("{input}: level {histogram_level} was not read"))?;
+    let histogram = first.histogram(HISTOGRAM_BINS);
+    let range = first.value_range();
     let title = if name.is_empty() { input.to_string() } else { name.clone() };
     let scene_input = scene_input(input, raw);
-    Ok(VolumeEntry { name, title, volume, histogram, scene_input })
+    Ok(VolumeEntry {
+        name,
+        title,
+        levels: Arc::new(levels),
+        histogram,
+        histogram_level,
+        range,
+        scene_input,
+    })
 }
 
 /// The scene-file fields that open `input` as `voxcast render` does: files by absolute
@@ -216,6 +250,9 @@ fn scene_input(input: &str, raw: &RawOptions) -> Scene {
         spacing: raw.spacing,
         endian: (raw.endian == Endian::Big).then_some(Endian::Big),
         header_bytes: (raw.header_bytes > 0).then_some(raw.header_bytes),
+        frame: raw.frame,
+        series: raw.series.clone(),
+        channel: raw.channel,
         ..Scene::default()
     }
 }

@@ -106,6 +106,9 @@ async fn bad_parameters_get_400_with_a_message() {
         json!({"scene": {"mode": "slice", "slice-origin": [0, 0, 0]}, "slice": {"normal": "z", "position": 0.5}}),
         json!({"scene": {"crop": [0, 99, 0, 1, 0, 1]}}),
         json!({"volume": "phantom:sphere:4096"}),
+        json!({"scene": {"level": 1}}),
+        json!({"scene": {"channel": 0}}),
+        json!({"interacting": "yes"}),
         json!({"unknown": 1}),
     ];
     for body in bad {

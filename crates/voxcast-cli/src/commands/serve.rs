@@ -1,4 +1,5 @@
-//! `voxcast serve`: the interactive viewer in a browser (crate voxcast-web).
+//! `voxcast serve`: the interactive viewer in a browser (crate voxcast-web), with levels of
+//! detail: a store's own, or 2× means built in memory for any other input.
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -10,7 +11,7 @@ use voxcast_web::{Limits, Server, ServerConfig};
 /// Arguments of `voxcast serve`.
 #[derive(Debug, Args)]
 pub struct ServeCommand {
-    /// Volume file, or phantom:NAME[:N[:TYPE]] [default: phantom:shepp-logan:128]
+    /// Volume file, OME-Zarr/Zarr store (its levels read as you look), or phantom:NAME[:N[:TYPE]] [default: phantom:shepp-logan:128]
     input: Option<String>,
     /// Port to listen on (0: any free port)
     #[arg(long, default_value_t = 8080)]
