@@ -1,20 +1,24 @@
 // The viewer page: camera interaction, controls, progressive frames, URL state, export.
 //
-// Frames: while the user drags, frames are asked for at a reduced size (JPEG); 200 ms after
-// the last change (or on release) the full-size frame follows. At most one reduced frame is
-// in flight; a change while the full frame renders sends the new request at once, and the
-// server (latest request per client wins) drops the stale full frame, or stops it at its
-// next 16×16 tile if it is already rendering.
+// Frames: while the user drags, frames are asked for at a reduced size (JPEG), marked
+// `interacting` so that the server draws a coarse level of detail; 200 ms after the last
+// change (or on release) the full-size frame follows, at the fine level. At most one reduced
+// frame is in flight; a change while the full frame renders sends the new request at once,
+// and the server (latest request per client wins) drops the stale full frame, or stops it at
+// its next 16×16 tile if it is already rendering. Each frame says which level it drew; while
+// the level a full frame wanted is still being read, the full frame is asked for again.
 
 import { TfEditor } from './tf-editor.js';
 
 const $ = id => document.getElementById(id);
 const IDLE_MS = 200;
+const REFINE_MS = 250; // asking again for a full frame whose level is being read
 const ORBIT_DEG_PER_PX = 0.4;
 
 const DEFAULTS = {
   volume: '', mode: 'dvr', step: 0.5, shading: false, background: 'black',
-  projection: 'orthographic', size: 512, reduce: 4, coarse: true, flatDrag: true, format: 'jpeg', quality: 85,
+  projection: 'orthographic', size: 512, reduce: 4, coarse: true, flatDrag: true, coarseLevel: true,
+  format: 'jpeg', quality: 85,
   azimuth: 0, elevation: 0, roll: 0, zoom: 1, pan: [0, 0], jitter: false, modeOptions: {},
 };
 const MAX_PAN = 100;
@@ -22,9 +26,9 @@ const MAX_PAN = 100;
 const state = { ...DEFAULTS, pan: [0, 0], modeOptions: {} };
 const client = Math.random().toString(36).slice(2, 12);
 let info = null;
-let seq = 0, drawnSeq = 0, inflight = null, pending = null, idleTimer = null;
+let seq = 0, drawnSeq = 0, inflight = null, pending = null, idleTimer = null, refineTimer = null;
 let framesShown = 0, lastFrame = null, lastShownFull = false, loading = 0;
-const frameLog = []; // the latest frames shown: { full, renderMs, roundTripMs, size }
+const frameLog = []; // the latest frames shown: { full, renderMs, roundTripMs, size, level, … }
 const canvas = $('view');
 const ctx = canvas.getContext('2d');
 
@@ -76,6 +80,8 @@ function frameRequest(full, n) {
   // While dragging, optionally unshaded: no gradients, the cost that dominates shaded DVR.
   if (hasShading(state.mode)) scene.shading = full || !state.flatDrag ? state.shading : false;
   const req = { scene, tf: editor.tf, format: full ? state.format : 'jpeg', quality: state.quality, client, seq: n };
+  // While dragging, optionally a coarse level of detail (the server picks it).
+  if (!full && state.coarseLevel) req.interacting = true;
   // The mode's controls as scene fields (the server turns the slice placement into
   // slice-origin and slice-normal).
   if (state.mode === 'lmip') scene['lmip-threshold'] = modeOption('lmip-threshold');
@@ -87,7 +93,8 @@ function frameRequest(full, n) {
 
 function requestFrame(interactive) {
   clearTimeout(idleTimer);
-  idleTimer = null;
+  clearTimeout(refineTimer);
+  idleTimer = refineTimer = null;
   if (interactive) {
     pending = 'reduced';
     idleTimer = setTimeout(() => { idleTimer = null; requestFrame(false); }, IDLE_MS);
@@ -136,12 +143,37 @@ function frameShown(response, full, roundTripMs) {
   lastShownFull = full;
   const ms = parseFloat(response.headers.get('x-render-ms'));
   const size = response.headers.get('x-image-size');
-  lastFrame = { full, renderMs: ms, roundTripMs, size };
+  const level = levelOf(response);
+  lastFrame = { full, renderMs: ms, roundTripMs, size, ...level };
   frameLog.push(lastFrame);
   if (frameLog.length > 500) frameLog.splice(0, 100);
   $('frame-info').textContent =
     `${size}${full ? '' : ' (reduced)'} · render ${ms.toFixed(0)} ms · round trip ${roundTripMs.toFixed(0)} ms`;
+  showLevel(level);
+  if (level.error) showError(level.error);
+  // The fine level is being read: ask again until it is drawn.
+  if (full && level.loading !== null && !pending && !idleTimer) {
+    refineTimer = setTimeout(() => { refineTimer = null; requestFrame(false); }, REFINE_MS);
+  }
   if (full) saveUrlState();
+}
+
+// The level of detail a frame drew, from its headers.
+function levelOf(response) {
+  const [level, levels] = (response.headers.get('x-voxcast-level') || '0/1').split('/').map(Number);
+  const loading = response.headers.get('x-voxcast-loading');
+  return {
+    level, levels, dims: (response.headers.get('x-voxcast-level-dims') || '').replaceAll('x', '×'),
+    wanted: Number(response.headers.get('x-voxcast-level-wanted') || level),
+    loading: loading === null ? null : Number(loading),
+    error: response.headers.get('x-voxcast-level-error'),
+  };
+}
+
+function showLevel({ level, levels, dims, loading }) {
+  let text = `level ${level} of ${levels} (${dims})`;
+  if (loading !== null) text += ` · reading level ${loading}…`;
+  $('level-info').textContent = text;
 }
 
 // ---- URL state ----
@@ -240,6 +272,7 @@ function bindControls() {
   on('reduce', 'change', () => { state.reduce = parseInt($('reduce').value, 10); });
   on('coarse', 'change', () => { state.coarse = $('coarse').checked; });
   on('flat-drag', 'change', () => { state.flatDrag = $('flat-drag').checked; });
+  on('coarse-level', 'change', () => { state.coarseLevel = $('coarse-level').checked; });
   on('format', 'change', () => { state.format = $('format').value; requestFrame(false); });
   on('quality', 'change', () => { state.quality = parseInt($('quality').value, 10); requestFrame(false); });
   on('tf-preset', 'change', () => loadPreset($('tf-preset').value));
@@ -262,6 +295,7 @@ function syncControls() {
   $('reduce').value = String(state.reduce);
   $('coarse').checked = state.coarse;
   $('flat-drag').checked = state.flatDrag;
+  $('coarse-level').checked = state.coarseLevel;
   $('format').value = state.format;
   $('quality').value = state.quality;
   buildModeOptions();
@@ -375,10 +409,34 @@ async function loadInfo() {
   const [x, y, z] = info.dims;
   $('volume-facts').textContent =
     `${x}×${y}×${z} ${info.type}, values ${info.range.min.toPrecision(4)} … ${info.range.max.toPrecision(4)}`;
+  $('level-facts').textContent = levelFacts(info);
   fillSelect($('mode'), info.modes, state.mode);
   fillSelect($('tf-preset'), info.presets, null);
   $('tf-preset').prepend(new Option('—', '', true, true));
   editor.setVolume(info);
+}
+
+// A byte count for people.
+function bytes(n) {
+  const [unit, size] = n >= 2 ** 30 ? ['GiB', 2 ** 30] : n >= 2 ** 20 ? ['MiB', 2 ** 20] : ['KiB', 2 ** 10];
+  return `${(n / size).toFixed(n >= 10 * size ? 0 : 1)} ${unit}`;
+}
+
+// The levels of detail in a line, and the levels over the server's memory limit.
+function levelFacts(info) {
+  const dims = l => l.dims.join('×');
+  const levels = info.levels;
+  let text = levels.length > 1
+    ? `${levels.length} levels of detail, ${dims(levels[0])} to ${dims(levels[levels.length - 1])}`
+    : 'one level of detail';
+  // Levels over the limit are the finest ones: 0 to n − 1.
+  const n = levels.filter(l => l.state === 'over the limit').length;
+  if (n > 0 && n < levels.length) {
+    const over = n > 1 ? `levels 0 to ${n - 1} are` : `level 0 (${bytes(levels[0].bytes)}) is`;
+    text += `; ${over} over this server's memory limit of ${bytes(info.max_level_bytes)}:` +
+      ` the finest shown is level ${n} (${dims(levels[n])})`;
+  }
+  return text;
 }
 
 async function loadVolumeList() {
@@ -425,7 +483,9 @@ window.voxcast = {
   get info() { return info; },
   get framesShown() { return framesShown; },
   get lastFrame() { return lastFrame; },
-  get idle() { return !loading && !inflight && !pending && !idleTimer && lastShownFull && framesShown > 0; },
+  get idle() {
+    return !loading && !inflight && !pending && !idleTimer && !refineTimer && lastShownFull && framesShown > 0;
+  },
 };
 
 start();

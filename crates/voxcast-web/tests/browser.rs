@@ -1,10 +1,13 @@
 //! The page in headless Chromium (Debian's `chromium`, driven by playwright-core from npm
 //! through `tests/browser/viewer.mjs`), on the README's volume: the first frame appears, a
-//! drag changes it (and reduced frames keep coming meanwhile), moving a TF point changes it,
+//! drag changes it (and reduced frames keep coming meanwhile, at a coarser level of detail,
+//! which the status line shows; the release shows level 0), moving a TF point changes it,
 //! shift-drag pans, MIP changes it, iso shows a surface that the isovalue slider moves, a
 //! slice renders (along z and along the view); the saved TF and the exported scenes (a
 //! panned dvr view and a view-aligned slice) render with `voxcast::render` to the pixels
-//! the page showed; screenshots land in the test's output folder. Without a browser the test says so and passes, except under `CI=true`, where it
+//! the page showed; an OME-Zarr store opens at its coarsest level and refines by itself to
+//! the finest level under the memory limit, which the page names; screenshots land in the
+//! test's output folder. Without a browser the test says so and passes, except under `CI=true`, where it
 //! fails. `VOXCAST_UPDATE_SCREENSHOT=1` also copies the screenshot to docs/images/viewer.png.
 
 mod common;
@@ -49,9 +52,27 @@ async fn the_viewer_works_in_headless_chromium() {
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("viewer-browser");
     let _ = std::fs::remove_dir_all(&out);
     std::fs::create_dir_all(&out).expect("output folder");
+    // A data dir with a 3-level store (64³ = 256 KiB, 32³, 16³) and a limit that leaves
+    // level 0 out.
+    let data = out.join("data");
+    let volume = voxcast::phantom::Phantom::MarschnerLobb
+        .generate(64, voxcast::VoxelType::U8)
+        .expect("phantom");
+    let options = voxcast_io::zarr::PyramidOptions { chunk: 16, ..Default::default() };
+    voxcast_io::zarr::write_pyramid(&volume, &data.join("ml.ome.zarr"), "ml", &options, &|_, _| {})
+        .expect("store");
+    let limits = Limits { max_volume_bytes: 100_000, ..Limits::default() };
+    let store_server = common::start("phantom:sphere:16", Some(data), limits).await;
     let script = manifest.join("tests/browser/viewer.mjs");
     let url = format!("http://{}/", server.addr);
-    let args = [script.into_os_string(), url.into(), out.clone().into(), chromium.into()];
+    let store_url = format!("http://{}/", store_server.addr);
+    let args = [
+        script.into_os_string(),
+        url.into(),
+        out.clone().into(),
+        chromium.into(),
+        store_url.into(),
+    ];
     let run = tokio::task::spawn_blocking(move || Command::new("node").args(args).output())
         .await
         .expect("joins")

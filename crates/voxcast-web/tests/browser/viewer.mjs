@@ -1,7 +1,8 @@
 // Drives the viewer in headless Chromium (playwright-core, Debian's /usr/bin/chromium).
-// Usage: node viewer.mjs URL OUTDIR [CHROMIUM]. Writes OUTDIR/results.json, the saved TF,
-// the exported scene, the full-resolution canvas as raw RGBA, and screenshots. Exits 1 with
-// a message on the first failed check.
+// Usage: node viewer.mjs URL OUTDIR [CHROMIUM] [STORE_URL]. Writes OUTDIR/results.json, the
+// saved TF, the exported scene, the full-resolution canvas as raw RGBA, and screenshots.
+// STORE_URL: a server whose data dir holds ml.ome.zarr (64³, 32³, 16³) and whose memory
+// limit leaves level 0 out. Exits 1 with a message on the first failed check.
 
 import { chromium } from 'playwright-core';
 import { writeFileSync } from 'node:fs';
@@ -11,7 +12,7 @@ import { fileURLToPath } from 'node:url';
 // The TF of the README's Marschner–Lobb picture, for the README's screenshot.
 const readmeTf = fileURLToPath(new URL('../../../../examples/tf/marschner-lobb.json', import.meta.url));
 
-const [url, out, executablePath = '/usr/bin/chromium'] = process.argv.slice(2);
+const [url, out, executablePath = '/usr/bin/chromium', storeUrl] = process.argv.slice(2);
 const results = { checks: [] };
 
 function check(name, ok, detail) {
@@ -78,7 +79,8 @@ async function download(page, click, count, names) {
 }
 
 // Drags across the canvas (with shift: a pan) for about `steps` × 33 ms; reports the
-// reduced frames shown meanwhile, their rate and their server render times.
+// reduced frames shown meanwhile, their rate, their server render times, the levels of
+// detail they drew and the level texts the status line showed during the drag.
 async function dragCamera(page, { steps = 30, shift = false, dx = 4, dy = 1.5 } = {}) {
   const box = await page.locator('#view').boundingBox();
   const [x, y] = [box.x + box.width / 2 - (steps * dx) / 2, box.y + box.height / 2 - (steps * dy) / 2];
@@ -88,9 +90,11 @@ async function dragCamera(page, { steps = 30, shift = false, dx = 4, dy = 1.5 } 
   await page.mouse.move(x, y);
   await page.mouse.down();
   const t0 = Date.now();
+  const levelTexts = new Set();
   for (let i = 1; i <= steps; i++) {
     await page.mouse.move(x + dx * i, y + dy * i);
     await page.waitForTimeout(30);
+    levelTexts.add(await page.textContent('#level-info'));
   }
   const seconds = (Date.now() - t0) / 1000;
   const shown = (await page.evaluate(() => window.voxcast.framesShown)) - before;
@@ -101,6 +105,7 @@ async function dragCamera(page, { steps = 30, shift = false, dx = 4, dy = 1.5 } 
   return {
     seconds, framesDuringDrag: shown, fps: shown / seconds, reducedSize: reduced.length ? reduced[0].size : null,
     medianRenderMs: median(reduced.map(f => f.renderMs)), medianRoundTripMs: median(reduced.map(f => f.roundTripMs)),
+    reducedLevels: [...new Set(reduced.map(f => f.level))], levelTexts: [...levelTexts],
   };
 }
 
@@ -145,6 +150,13 @@ async function main() {
     const dragged = await diff(page, 'first', 'dragged');
     check('a drag changes the view', dragged > 0.01, { changed: dragged, ...results.drag });
     check('reduced frames while dragging', results.drag.framesDuringDrag >= 2, results.drag);
+    // Levels of detail: 256³, 128³, 64³; the drag's frames draw a coarse one, the release level 0.
+    const coarseText = results.drag.levelTexts.find(t => /^level [1-9]\d* of 3 /.test(t));
+    check('a drag shows a coarser level in the status text', coarseText !== undefined &&
+      results.drag.reducedLevels.length > 0 && results.drag.reducedLevels.every(l => l > 0),
+      { levelTexts: results.drag.levelTexts, reducedLevels: results.drag.reducedLevels });
+    const released = await page.textContent('#level-info');
+    check('the release shows level 0', released === 'level 0 of 3 (256×256×256)', { released });
 
     await page.selectOption('#format', 'png');
     await idle(page);
@@ -207,6 +219,9 @@ async function main() {
     results.sliceCanvas = await saveCanvas(page, 'slice-canvas.rgba');
     await page.screenshot({ path: join(out, 'viewer-slice.png') });
 
+    // The panel may be taller than the window, and selecting a control scrolls it into view:
+    // back to the top, where the canvas is, before pointing at the canvas.
+    await page.evaluate(() => window.scrollTo(0, 0));
     const box = await page.locator('#view').boundingBox();
     await page.mouse.move(box.x + 100, box.y + 100);
     await page.mouse.wheel(0, -400);
@@ -216,6 +231,7 @@ async function main() {
     await idle(page);
     const reset = await page.evaluate(() => ({ zoom: window.voxcast.state.zoom, azimuth: window.voxcast.state.azimuth }));
     check('wheel zooms and double-click resets', zoom > 1 && reset.zoom === 1 && reset.azimuth === 0, { zoom, reset });
+    results.pageHeight = await page.evaluate(() => document.body.scrollHeight);
     const hash = await page.evaluate(() => location.hash.length);
     check('the URL carries the state', hash > 20, { hashLength: hash });
 
@@ -232,6 +248,24 @@ async function main() {
     const loaded = await diff(shot, 'opened', 'loaded');
     check('loading a TF file changes the image', loaded > 0.01, { changed: loaded });
     await shot.screenshot({ path: join(out, 'viewer.png') });
+
+    // A store opens at its coarsest level, and the page asks again until the finest level
+    // under the memory limit is drawn; it says which levels are over the limit.
+    if (storeUrl) {
+      const z = await browser.newPage({ viewport: { width: 960, height: 780 } });
+      z.on('pageerror', e => console.log('page error:', e.message));
+      await z.goto(storeUrl + '#' + encodeURIComponent(JSON.stringify({ volume: 'ml.ome.zarr' })));
+      await idle(z);
+      const log = await z.evaluate(() => window.voxcast.frameLog.map(f => ({ full: f.full, level: f.level, loading: f.loading })));
+      const shown = await z.textContent('#level-info');
+      const facts = await z.textContent('#level-facts');
+      check('a store shows its coarsest level at once, then the finest under the limit', log[0].level === 2 &&
+        log[0].loading === 1 && log.at(-1).level === 1 && shown === 'level 1 of 3 (32×32×32)', { log, shown });
+      check('the page says which levels are over the memory limit',
+        facts.includes('level 0 (256 KiB) is over this server\'s memory limit of 98 KiB') &&
+        facts.includes('the finest shown is level 1 (32×32×32)'), { facts });
+      await z.screenshot({ path: join(out, 'viewer-store.png') });
+    }
   } finally {
     writeFileSync(join(out, 'results.json'), JSON.stringify(results, null, 2));
     await browser.close();
