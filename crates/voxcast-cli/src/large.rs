@@ -202,12 +202,14 @@ pub fn cache_dir() -> Option<PathBuf> {
 }
 
 /// Renders `file` (a raw file, a level of a Zarr store) out of core as `scene` asks, within
-/// `limit`; with the image, the scene with every default made explicit (what `--save-scene`
-/// writes; the brick path on).
+/// `limit` (the unit distance pinned to `pin`'s voxel where given:
+/// [`voxcast::render::lod::pinned_transfer`]); with the image, the scene with every default
+/// made explicit (what `--save-scene` writes; the brick path on).
 pub fn render(
     scene: &Scene,
     file: &dyn Regions,
     limit: u64,
+    pin: Option<&Geometry>,
 ) -> Result<(Image, RenderStats, Scene)> {
     let geometry = file.geometry().clone();
     let mut bricked = scene.clone();
@@ -222,7 +224,10 @@ pub fn render(
     bricked.brick = Some(side);
     let grid = BrickGrid::new(geometry.dims(), side)?;
     let summary = voxcast_io::bricks::summary(file, &grid, 0, cache_dir().as_deref())?;
-    let resolved = bricked.resolve_parts(&geometry, &summary.range(), None).map_err(cli)?;
+    let mut resolved = bricked.resolve_parts(&geometry, &summary.range(), None).map_err(cli)?;
+    if let Some(finest) = pin {
+        resolved.transfer = voxcast::render::lod::pinned_transfer(resolved.transfer, finest);
+    }
     let source = Source { file, summary, grid, ghost };
     let bar = std::io::stderr().is_terminal().then(|| {
         let bar = indicatif::ProgressBar::new(grid.len() as u64);

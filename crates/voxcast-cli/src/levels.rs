@@ -52,6 +52,15 @@ pub fn resolve(scene: &Scene, pyramid: Option<&Pyramid>) -> Result<Scene> {
     Ok(s)
 }
 
+/// Where `scene` (before [`resolve`]) lets the level change on its own (`--level auto`), level
+/// 0's grid: the transfer function's unit distance is pinned to its voxel
+/// ([`voxcast::render::lod::pinned_transfer`]) so the picture keeps its brightness whichever
+/// level is drawn. `None` for an explicit level, which renders as the volume it holds.
+pub fn pinned_to(scene: &Scene, pyramid: Option<&Pyramid>) -> Option<voxcast::Geometry> {
+    (scene.level == Some(LevelChoice::Auto)).then_some(())?;
+    pyramid.map(|p| p.geometry(0).clone())
+}
+
 /// The level, channel and frame a resolved scene names.
 pub fn selected<'a>(scene: &Scene, pyramid: &'a Pyramid) -> Result<LevelRegions<'a>> {
     let level = match scene.level {

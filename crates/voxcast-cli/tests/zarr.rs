@@ -78,6 +78,33 @@ fn auto_reads_at_least_four_times_fewer_bytes_at_a_small_size() {
     let (auto, b) = run("auto");
     println!("48x48: level 0 read {fine} bytes ({}); auto read {auto} ({})", a.trim(), b.trim());
     assert!(auto * 4 <= fine, "auto read {auto} bytes, level 0 {fine}");
+    // Auto keeps level 0's brightness (the unit distance pinned to its voxel); the level it
+    // chose, named explicitly, renders as the volume it holds: more transparent.
+    let level = b.split("level ").nth(1).unwrap().split(' ').next().unwrap().to_owned();
+    let explicit = dir.join("explicit.png");
+    ok(&voxcast(&[
+        "render",
+        &p,
+        "--level",
+        &level,
+        "--size",
+        "48x48",
+        "-o",
+        explicit.to_str().unwrap(),
+    ]));
+    let brightness = |name: &std::path::Path| {
+        let (_, px) = read_png(name);
+        px.chunks_exact(4).map(|c| c[..3].iter().map(|&v| f64::from(v)).sum::<f64>()).sum::<f64>()
+    };
+    let (fine, auto, named) =
+        (brightness(&dir.join("0.png")), brightness(&dir.join("auto.png")), brightness(&explicit));
+    println!(
+        "brightness at level {level} / level 0: auto {:.3}, --level {level} {:.3}",
+        auto / fine,
+        named / fine
+    );
+    assert!((auto / fine - 1.0).abs() < 0.1, "auto: {:.3} of level 0's brightness", auto / fine);
+    assert!(named < auto, "the explicit level should be the volume it holds, more transparent");
     // At a large size auto draws level 0.
     let big = dir.join("big.png");
     let out = voxcast(&[

@@ -20,7 +20,6 @@
 use glam::DVec3;
 
 use voxcast::camera::Camera;
-use voxcast::classify::TransferFunction;
 use voxcast::render::lod::choose_level;
 use voxcast::render::{CropBox, RenderError, RenderSettings};
 use voxcast::volume::Geometry;
@@ -80,19 +79,13 @@ fn carry_crop(crop: &CropBox, from: &Geometry, to: &Geometry) -> CropBox {
     }
 }
 
-/// `tf` with its unit distance pinned to one voxel of `finest` (its smallest spacing) where
-/// it gives none: the same frame at level 0, the same opacity per world length at others.
-pub fn pinned_transfer(tf: TransferFunction, finest: &Geometry) -> TransferFunction {
-    if tf.unit_distance().is_some() {
-        return tf;
-    }
-    tf.clone().with_unit_distance(finest.min_spacing()).unwrap_or(tf)
-}
+pub use voxcast::render::lod::pinned_transfer;
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::levels::Levels;
+    use voxcast::classify::TransferFunction;
     use voxcast::phantom::Phantom;
     use voxcast::VoxelType;
 

@@ -46,9 +46,13 @@ impl BenchCommand {
         }
         let scene = load(&self.scene, self.scene_file.as_deref())?;
         let pyramid = crate::levels::open(&scene)?;
+        let pin = crate::levels::pinned_to(&scene, pyramid.as_ref());
         let scene = crate::levels::resolve(&scene, pyramid.as_ref())?;
         let volume = open_volume(&scene)?;
-        let frame = scene.resolve(&volume, None).map_err(cli)?;
+        let mut frame = scene.resolve(&volume, None).map_err(cli)?;
+        if let Some(finest) = &pin {
+            frame.transfer = voxcast::render::lod::pinned_transfer(frame.transfer, finest);
+        }
         let (settings, camera, tf) = (frame.settings, frame.camera, frame.transfer);
         let threads = self.threads;
         let frames = self.frames;

@@ -46,6 +46,7 @@ impl RenderCommand {
         let scene = load(&self.scene, self.scene_file.as_deref())?;
         let (limit, _) = crate::large::memory_limit(self.memory_limit);
         let mut pyramid = crate::levels::open(&scene)?;
+        let pin = crate::levels::pinned_to(&scene, pyramid.as_ref());
         let scene = crate::levels::resolve(&scene, pyramid.as_ref())?;
         if let Some(p) = pyramid.as_mut() {
             let volume = if crate::levels::oversized(&scene, p, limit)? {
@@ -57,8 +58,9 @@ impl RenderCommand {
                 }
                 let p = &*p;
                 let level = crate::levels::selected(&scene, p)?;
-                let (image, _stats, explicit) =
-                    with_threads(self.threads, || crate::large::render(&scene, &level, limit))??;
+                let (image, _stats, explicit) = with_threads(self.threads, || {
+                    crate::large::render(&scene, &level, limit, pin.as_ref())
+                })??;
                 crate::levels::report(&scene, p);
                 let alpha = scene.background == Some(Background::Transparent);
                 return self.write(&image, alpha, &explicit);
@@ -66,21 +68,30 @@ impl RenderCommand {
                 crate::levels::read(&scene, p, limit)?
             };
             crate::levels::report(&scene, p);
-            return self.render_in_memory(scene, &volume);
+            return self.render_in_memory(scene, &volume, pin.as_ref());
         }
         if let Some(file) = crate::large::oversized(&scene, limit)? {
             let (image, _stats, explicit) =
-                with_threads(self.threads, || crate::large::render(&scene, &file, limit))??;
+                with_threads(self.threads, || crate::large::render(&scene, &file, limit, None))??;
             let alpha = scene.background == Some(Background::Transparent);
             return self.write(&image, alpha, &explicit);
         }
         let volume = crate::large::open_in_memory(&scene, limit)?.volume;
-        self.render_in_memory(scene, &volume)
+        self.render_in_memory(scene, &volume, None)
     }
 
-    /// Renders `volume`, read whole, as `scene` asks, and writes the image.
-    fn render_in_memory(&self, scene: Scene, volume: &voxcast::Volume) -> Result<()> {
-        let frame = scene.resolve(volume, None).map_err(cli)?;
+    /// Renders `volume`, read whole, as `scene` asks (the unit distance pinned to `pin`'s voxel
+    /// where given), and writes the image.
+    fn render_in_memory(
+        &self,
+        scene: Scene,
+        volume: &voxcast::Volume,
+        pin: Option<&voxcast::Geometry>,
+    ) -> Result<()> {
+        let mut frame = scene.resolve(volume, None).map_err(cli)?;
+        if let Some(finest) = pin {
+            frame.transfer = voxcast::render::lod::pinned_transfer(frame.transfer, finest);
+        }
         let (settings, camera, tf) = (&frame.settings, &frame.camera, &frame.transfer);
         let (image, _stats) =
             with_threads(self.threads, || voxcast::render(volume, camera, tf, settings))??;

@@ -4,11 +4,28 @@
 //! pixel — [`PIXELS_PER_VOXEL`] — where the volume comes nearest the camera: one level for the
 //! whole frame, chosen at the nearest corner of the finest level's bounds, so that no part of
 //! the volume is drawn coarser than its pixels (parts further away could take a coarser
-//! level; per-brick levels are not done yet). The sampling step is in voxels of the level
-//! drawn, and opacity is corrected for it, so a picture keeps its brightness across levels.
+//! level; per-brick levels are not done yet).
+//!
+//! The sampling step is in voxels of the level drawn and opacity is corrected for it. The
+//! transfer function's opacity is that of a slab of its unit distance, by default one voxel
+//! of the volume sampled — so a level 2× coarser, sampled half as often per world length,
+//! would be more transparent. Where levels change on their own (`--level auto`, the viewer)
+//! the unit distance is pinned to level 0's voxel ([`pinned_transfer`]), so the picture keeps
+//! its brightness across levels; `--level N` renders the volume the level holds, as a file of
+//! it renders.
 
 use crate::camera::Camera;
+use crate::classify::TransferFunction;
 use crate::volume::Geometry;
+
+/// `tf` with its unit distance pinned to one voxel of `finest` (its smallest spacing) where
+/// it gives none: the same frame at level 0, the same opacity per world length at others.
+pub fn pinned_transfer(tf: TransferFunction, finest: &Geometry) -> TransferFunction {
+    if tf.unit_distance().is_some() {
+        return tf;
+    }
+    tf.clone().with_unit_distance(finest.min_spacing()).unwrap_or(tf)
+}
 
 /// How many pixels a voxel of the chosen level may cover: about one.
 pub const PIXELS_PER_VOXEL: f64 = 1.0;
