@@ -113,7 +113,7 @@ def main():
         for source, codec, shard, levels in pyramids:
             label = source if source.startswith("phantom:") else pathlib.Path(source).name
             name = f"{label} --levels {levels} --codec {codec}" + \
-                (f" --shard {shard}" if shard else "")
+                (" --ngff 0.4" if shard == zi_pyramids.V04 else f" --shard {shard}" if shard else "")
             run_case("write", name,
                      lambda: zi_pyramids.check(source, codec, shard, levels, voxcast, work))
         for case in errors:

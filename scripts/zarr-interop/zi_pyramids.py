@@ -78,7 +78,9 @@ def ulps(got, expected):
 
 
 def inputs(root):
-    """(voxcast INPUT, codec, shard side or None, levels)."""
+    """(voxcast INPUT, codec, shard side or None, levels); `--ngff 0.4` cases (Zarr v2, no
+    sharding) are written as `(INPUT, codec, "0.4", levels)` with the shard slot naming the
+    version."""
     cases = []
     for codec in ["zstd", "gzip", "blosc", "none"]:
         for shard in [None, SHARD]:
@@ -90,6 +92,11 @@ def inputs(root):
         ("phantom:sphere:33:u8", "none", SHARD, LEVELS),
         ("phantom:shepp-logan:35:i16", "zstd", SHARD, LEVELS),
     ]
+    # NGFF 0.4 (Zarr v2 arrays): each codec.
+    for codec, source in [("zstd", "phantom:shepp-logan:67"), ("gzip", "phantom:sphere:33:u8"),
+                          ("blosc", "phantom:marschner-lobb:40:f32"),
+                          ("none", "phantom:shepp-logan:35:i16")]:
+        cases.append((source, codec, V04, LEVELS))
     # Anisotropic (scale z, y, x = 2, 0.5, 0.25) with a translation, written by zarr-python:
     # x halves alone, then x and y, then every axis (5 levels, so that z does too).
     warnings.simplefilter("ignore")
@@ -131,8 +138,22 @@ def codec_problem(meta, codec, shard, shape):
     return None
 
 
+# The shard slot of a case that writes NGFF 0.4 instead.
+V04 = "ngff-0.4"
+
+
+def v2_codec_problem(meta, codec):
+    """What is wrong with a v2 level's compressor for `--codec codec` (None: nothing)."""
+    got = (meta.get("compressor") or {}).get("id")
+    want = None if codec == "none" else codec
+    return None if got == want else f"compressor {got!r}, expected {want!r}"
+
+
 def check(source, codec, shard, levels, voxcast, work):
     """The problems of one pyramid (empty: none), and what was checked."""
+    v04 = shard == V04
+    if v04:
+        shard = None
     from ome_zarr.io import parse_url
     from ome_zarr.reader import Multiscales, Reader
 
@@ -141,6 +162,9 @@ def check(source, codec, shard, levels, voxcast, work):
     args = ["convert", source, out, "--chunk", CHUNK, "--levels", levels, "--codec", codec]
     if shard:
         args += ["--shard", shard]
+    if v04:
+        args += ["--ngff", "0.4"]
+    version = "0.4" if v04 else "0.5"
     r = voxcast.run(*args)
     if r.code != 0 or r.crashed():
         return [f"convert to .ome.zarr {r.why()}"], ""
@@ -155,12 +179,17 @@ def check(source, codec, shard, levels, voxcast, work):
     try:
         group = zarr.open_group(str(out), mode="r")
         attrs = group.attrs.asdict()
-        ome = attrs.get("ome", {})
-        if ome.get("version") != "0.5":
-            problems.append(f"ome.version {ome.get('version')!r}, expected '0.5'")
-        ms = ome["multiscales"][0]
+        if v04:
+            ms = attrs["multiscales"][0]
+            if ms.get("version") != "0.4" or "ome" in attrs:
+                problems.append(f"multiscales version {ms.get('version')!r}, expected '0.4'")
+        else:
+            ome = attrs.get("ome", {})
+            if ome.get("version") != "0.5":
+                problems.append(f"ome.version {ome.get('version')!r}, expected '0.5'")
+            ms = ome["multiscales"][0]
         loc = parse_url(str(out))
-        if loc is None or loc.version != "0.5":
+        if loc is None or loc.version != version:
             problems.append(f"ome-zarr-py detects version {getattr(loc, 'version', None)}")
         nodes = list(Reader(loc)())
         node = next((n for n in nodes if any(isinstance(s, Multiscales) for s in n.specs)),
@@ -190,8 +219,13 @@ def check(source, codec, shard, levels, voxcast, work):
                 problems.append(f"{what}: ome-zarr-py and zarr-python differ: {d}")
         if data.dtype != np.dtype(dtype):
             problems.append(f"{what}: type {data.dtype}, expected {dtype} (the input's)")
-        meta = json.loads((out / ds["path"] / "zarr.json").read_text())
-        if (p := codec_problem(meta, codec, shard, data.shape)) is not None:
+        if v04:
+            meta = json.loads((out / ds["path"] / ".zarray").read_text())
+            p = v2_codec_problem(meta, codec)
+        else:
+            meta = json.loads((out / ds["path"] / "zarr.json").read_text())
+            p = codec_problem(meta, codec, shard, data.shape)
+        if p is not None:
             problems.append(f"{what}: {p}")
         if k == 0:
             expected, factors = None, [1, 1, 1]

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use voxcast_io::bricks::Regions;
 use voxcast_io::nrrd::{write_nrrd, NrrdEncoding, NrrdWriteOptions};
-use voxcast_io::zarr::{Codec, LevelCount, PyramidOptions};
+use voxcast_io::zarr::{Codec, LevelCount, Ngff, PyramidOptions};
 
 use super::input::VolumeInput;
 
@@ -44,9 +44,12 @@ struct PyramidArgs {
     /// Chunk compression: zstd, gzip, blosc or none
     #[arg(long, default_value = "zstd")]
     codec: Codec,
-    /// Shard side, voxels (a multiple of --chunk): chunks grouped into one file per shard
+    /// Shard side, voxels (a multiple of --chunk): chunks grouped into one file per shard (NGFF 0.5)
     #[arg(long)]
     shard: Option<usize>,
+    /// OME-Zarr version: 0.5 (Zarr v3) or 0.4 (Zarr v2)
+    #[arg(long, default_value = "0.5")]
+    ngff: Ngff,
 }
 
 impl ConvertCommand {
@@ -112,8 +115,13 @@ impl ConvertCommand {
     fn write_pyramid(&self, limit: u64) -> Result<()> {
         let scene = self.input.scene();
         let p = &self.pyramid;
-        let options =
-            PyramidOptions { chunk: p.chunk, levels: p.levels, codec: p.codec, shard: p.shard };
+        let options = PyramidOptions {
+            chunk: p.chunk,
+            levels: p.levels,
+            codec: p.codec,
+            shard: p.shard,
+            ngff: p.ngff,
+        };
         let pyramid = crate::levels::open(&scene)?;
         let scene = crate::levels::resolve(&scene, pyramid.as_ref())?;
         let name = std::path::Path::new(&self.input.input)

@@ -17,7 +17,9 @@ use std::path::Path;
 pub use downsample::{factors as downsample_factors, next_level};
 pub use multiscales::{Axis, AxisKind};
 pub use pyramid::{LevelRegions, Pyramid, MAX_CHUNK_BYTES};
-pub use write::{plan, write_pyramid, Codec, LevelCount, PlannedLevel, PyramidOptions, Written};
+pub use write::{
+    plan, write_pyramid, Codec, LevelCount, Ngff, PlannedLevel, PyramidOptions, Written,
+};
 
 use crate::bricks::Regions;
 use crate::limits::Limits;

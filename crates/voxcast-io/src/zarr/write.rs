@@ -78,6 +78,27 @@ impl FromStr for LevelCount {
 /// The most levels a pyramid may have.
 pub const MAX_LEVELS: usize = 24;
 
+/// The OME-Zarr version written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ngff {
+    /// NGFF 0.4: Zarr v2 arrays (`.zarray`, `/` chunk keys), the metadata in `.zattrs`; no
+    /// sharding (Zarr v2 has none).
+    V0_4,
+    /// OME-Zarr 0.5: Zarr v3 arrays, the metadata under `ome` in `zarr.json`.
+    V0_5,
+}
+
+impl FromStr for Ngff {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "0.4" => Ok(Ngff::V0_4),
+            "0.5" => Ok(Ngff::V0_5),
+            _ => Err(format!("NGFF version '{s}' must be 0.4 (Zarr v2) or 0.5 (Zarr v3)")),
+        }
+    }
+}
+
 /// How to write a pyramid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PyramidOptions {
@@ -89,11 +110,19 @@ pub struct PyramidOptions {
     pub codec: Codec,
     /// The shard side, voxels (a multiple of the chunk), where chunks are grouped into shards.
     pub shard: Option<usize>,
+    /// The OME-Zarr version.
+    pub ngff: Ngff,
 }
 
 impl Default for PyramidOptions {
     fn default() -> Self {
-        PyramidOptions { chunk: 128, levels: LevelCount::Auto, codec: Codec::Zstd, shard: None }
+        PyramidOptions {
+            chunk: 128,
+            levels: LevelCount::Auto,
+            codec: Codec::Zstd,
+            shard: None,
+            ngff: Ngff::V0_5,
+        }
     }
 }
 
@@ -183,6 +212,9 @@ pub fn write_pyramid(
             format!("the chunk side {} must be from 1 to 1024", options.chunk),
         ));
     }
+    if options.shard.is_some() && options.ngff == Ngff::V0_4 {
+        return Err(invalid("--shard", "sharding needs Zarr v3: write NGFF 0.5".into()));
+    }
     if let Some(s) = options.shard {
         if s == 0 || s % options.chunk != 0 || s / options.chunk > 64 {
             return Err(invalid(
@@ -262,21 +294,30 @@ fn write_into(
             let [nx, ny, nz] = l.dims;
             let side = |n: usize| outer.min(n.next_multiple_of(options.chunk)) as u64;
             let chunk = [side(nz), side(ny), side(nx)];
-            let mut b = ArrayBuilder::new(
-                vec![nz as u64, ny as u64, nx as u64],
-                chunk.to_vec(),
-                zarr_type(voxel_type),
-                fill_zero(voxel_type),
-            );
-            b.bytes_to_bytes_codecs(codecs(options.codec, voxel_type)?);
-            if options.shard.is_some() {
-                let inner = |n: u64| n.min(options.chunk as u64);
-                b.subchunk_shape(chunk.map(inner).to_vec());
-            }
-            b.dimension_names(Some(["z", "y", "x"]));
-            let array = b
-                .build(store.clone(), &format!("/{i}"))
-                .map_err(|e| fail("a level", e.to_string()))?;
+            let shape = vec![nz as u64, ny as u64, nx as u64];
+            let path = format!("/{i}");
+            let array = match options.ngff {
+                Ngff::V0_4 => {
+                    let meta = v2_metadata(&shape, &chunk, voxel_type, options.codec)?;
+                    Array::new_with_metadata(store.clone(), &path, meta)
+                        .map_err(|e| fail("a level", e.to_string()))?
+                }
+                Ngff::V0_5 => {
+                    let mut b = ArrayBuilder::new(
+                        shape,
+                        chunk.to_vec(),
+                        zarr_type(voxel_type),
+                        fill_zero(voxel_type),
+                    );
+                    b.bytes_to_bytes_codecs(codecs(options.codec, voxel_type)?);
+                    if options.shard.is_some() {
+                        let inner = |n: u64| n.min(options.chunk as u64);
+                        b.subchunk_shape(chunk.map(inner).to_vec());
+                    }
+                    b.dimension_names(Some(["z", "y", "x"]));
+                    b.build(store.clone(), &path).map_err(|e| fail("a level", e.to_string()))?
+                }
+            };
             array.store_metadata().map_err(|e| fail("a level's metadata", e.to_string()))?;
             Ok(array)
         })
@@ -321,23 +362,32 @@ fn write_into(
         .collect();
     let axes: Vec<serde_json::Value> =
         ["z", "y", "x"].iter().map(|a| json!({"name": a, "type": "space"})).collect();
-    let attributes = json!({
-        "ome": {
-            "version": "0.5",
-            "multiscales": [{
-                "name": name,
-                "axes": axes,
-                "datasets": datasets,
-                "type": "mean (2x2x2 blocks; an axis whose spacing is 1.5x the finest waits)",
-                "metadata": {"method": "voxcast convert", "version": env!("CARGO_PKG_VERSION")},
-            }],
-        },
+    let image = json!({
+        "name": name,
+        "axes": axes,
+        "datasets": datasets,
+        "type": "mean (2x2x2 blocks; an axis whose spacing is 1.5x the finest waits)",
+        "metadata": {"method": "voxcast convert", "version": env!("CARGO_PKG_VERSION")},
     });
-    let serde_json::Value::Object(map) = attributes else { unreachable!() };
-    let group = GroupBuilder::new()
-        .attributes(map)
-        .build(store.clone(), "/")
-        .map_err(|e| fail("the group", e.to_string()))?;
+    let group = match options.ngff {
+        Ngff::V0_5 => {
+            let attributes = json!({ "ome": { "version": "0.5", "multiscales": [image] } });
+            let serde_json::Value::Object(map) = attributes else { unreachable!() };
+            GroupBuilder::new()
+                .attributes(map)
+                .build(store.clone(), "/")
+                .map_err(|e| fail("the group", e.to_string()))?
+        }
+        Ngff::V0_4 => {
+            let mut image = image;
+            image["version"] = json!("0.4");
+            let attributes = json!({ "multiscales": [image] });
+            let serde_json::Value::Object(map) = attributes else { unreachable!() };
+            let meta = zarrs::metadata::v2::GroupMetadataV2::new().with_attributes(map);
+            zarrs::group::Group::new_with_metadata(store.clone(), "/", meta.into())
+                .map_err(|e| fail("the group", e.to_string()))?
+        }
+    };
     group.store_metadata().map_err(|e| fail("the group's metadata", e.to_string()))?;
     Ok(dir_bytes(dir))
 }
@@ -403,6 +453,38 @@ fn store_box(
         VoxelData::F32(v) => array.store_array_subset(&s, v.as_slice()),
     };
     r.map_err(|e| e.to_string())
+}
+
+/// A level's Zarr v2 metadata (NGFF 0.4): C order, `/` chunk keys, fill 0, the codec as a
+/// numcodecs compressor.
+fn v2_metadata(
+    shape: &[u64],
+    chunk: &[u64; 3],
+    t: VoxelType,
+    codec: Codec,
+) -> Result<zarrs::array::ArrayMetadata, IoError> {
+    let dtype = match t {
+        VoxelType::U8 => "|u1",
+        VoxelType::U16 => "<u2",
+        VoxelType::I16 => "<i2",
+        VoxelType::F32 => "<f4",
+    };
+    let compressor = match codec {
+        Codec::Zstd => json!({"id": "zstd", "level": 3}),
+        Codec::Gzip => json!({"id": "gzip", "level": 5}),
+        Codec::Blosc => {
+            json!({"id": "blosc", "cname": "zstd", "clevel": 5, "shuffle": 1, "blocksize": 0})
+        }
+        Codec::None => serde_json::Value::Null,
+    };
+    let text = json!({
+        "zarr_format": 2, "shape": shape, "chunks": chunk, "dtype": dtype,
+        "compressor": compressor, "fill_value": 0, "order": "C", "filters": null,
+        "dimension_separator": "/",
+    });
+    let meta: zarrs::array::ArrayMetadataV2 = serde_json::from_value(text)
+        .map_err(|e| IoError::data(Path::new("."), "Zarr v2 metadata", e.to_string()))?;
+    Ok(zarrs::array::ArrayMetadata::V2(meta))
 }
 
 /// The zarr data type of `t`.
@@ -493,17 +575,23 @@ mod tests {
             .with_origin([1.0, 2.0, 3.0])
             .unwrap();
         let v = Volume::from_fn(g, VoxelType::U16, |i, j, k| (i * 7 + j * 300 + k * 5000) as f32);
-        for (codec, shard) in [
-            (Codec::Zstd, None),
-            (Codec::Gzip, Some(16)),
-            (Codec::Blosc, None),
-            (Codec::None, Some(8)),
-        ] {
-            let out = dir.join(format!("{codec:?}.ome.zarr"));
-            let o = PyramidOptions { chunk: 8, levels: LevelCount::Auto, codec, shard };
+        let cases = [
+            (Codec::Zstd, None, Ngff::V0_5),
+            (Codec::Gzip, Some(16), Ngff::V0_5),
+            (Codec::Blosc, None, Ngff::V0_5),
+            (Codec::None, Some(8), Ngff::V0_5),
+            (Codec::Zstd, None, Ngff::V0_4),
+            (Codec::Blosc, None, Ngff::V0_4),
+            (Codec::Gzip, None, Ngff::V0_4),
+        ];
+        for (codec, shard, ngff) in cases {
+            let out = dir.join(format!("{codec:?}-{ngff:?}.ome.zarr"));
+            let o = PyramidOptions { chunk: 8, levels: LevelCount::Auto, codec, shard, ngff };
             let w = write_pyramid(&v, &out, "test", &o, &|_, _| {}).unwrap();
             let p = super::super::Pyramid::open(&out).unwrap();
             assert_eq!(p.levels(), w.levels.len());
+            let (version, format) = if ngff == Ngff::V0_4 { ("0.4", 2) } else { ("0.5", 3) };
+            assert_eq!((p.ngff_version(), p.zarr_format()), (Some(version), format));
             let l0 = p.select(0, None, None).unwrap().read_all(&crate::Limits::default()).unwrap();
             assert_eq!(l0, v, "{codec:?}");
             for (i, l) in w.levels.iter().enumerate() {
