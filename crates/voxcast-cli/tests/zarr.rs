@@ -105,6 +105,12 @@ fn auto_reads_at_least_four_times_fewer_bytes_at_a_small_size() {
     );
     assert!((auto / fine - 1.0).abs() < 0.1, "auto: {:.3} of level 0's brightness", auto / fine);
     assert!(named < auto, "the explicit level should be the volume it holds, more transparent");
+    // info describes the level auto picks for the same size.
+    let info = voxcast(&["info", &p, "--level", "auto", "--size", "48x48", "--json"]);
+    ok(&info);
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    let dims = info["zarr"]["levels"][level.parse::<usize>().unwrap()]["dims"].clone();
+    assert_eq!(info["dims"], dims, "info --level auto describes level {level}");
     // At a large size auto draws level 0.
     let big = dir.join("big.png");
     let out = voxcast(&[

@@ -24,10 +24,14 @@ pub struct InfoCommand {
 
 impl InfoCommand {
     /// Prints the summary.
-    pub fn run(self) -> Result<()> {
+    pub fn run(mut self) -> Result<()> {
         if self.list_dicom_series()? {
             return Ok(());
         }
+        // A pyramid's --level (auto chosen for the scene's camera and size) names the level
+        // described; the store's levels are listed whichever it is.
+        let pyramid = crate::levels::open(&self.scene)?;
+        self.scene = crate::levels::resolve(&self.scene, pyramid.as_ref())?;
         let (limit, why) = crate::large::memory_limit(self.memory_limit);
         let streamed = crate::large::oversized(&self.scene, limit)?;
         let memory = json!({
@@ -65,7 +69,7 @@ impl InfoCommand {
             }
         };
         let g = &g;
-        let zarr = crate::levels::open(&self.scene)?.map(|p| describe(&p));
+        let zarr = pyramid.as_ref().map(describe);
         if self.json {
             let out = json!({
                 "dims": g.dims(),
