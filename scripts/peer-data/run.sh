@@ -12,28 +12,9 @@ cd "$(dirname "$0")/../.."
 binary=${1:-target/debug/voxcast}
 cache=${VOXCAST_PEER_CACHE:-$HOME/.cache/voxcast-peer}
 data=${VOXCAST_DATA:-../shared/data}
-mkdir -p "$cache"
-skip() {
-  if [ "${CI:-}" = true ]; then
-    echo "peer data: $1 (CI=true: failing)" >&2
-    exit 1
-  fi
-  echo "peer data skipped: $1" >&2
-  exit 0
-}
-if [ ! -x "$cache/venv/bin/python" ]; then
-  if ! python3 -m venv "$cache/venv" >/dev/null 2>&1; then
-    if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
-      apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-venv >/dev/null
-      rm -rf "$cache/venv"
-      python3 -m venv "$cache/venv" || skip "no python3 venv"
-    else
-      skip "no python3 venv"
-    fi
-  fi
-fi
-python="$cache/venv/bin/python"
-pip=("$python" -m pip -q --disable-pip-version-check)
+what="peer data"
+# shellcheck source=../lib/venv.sh
+. scripts/lib/venv.sh
 # The readers, every dependency pinned (installed without resolving, so nothing floats).
 readers=(
   numpy==2.4.6 packaging==26.4 importlib_resources==7.1.0 typing_extensions==4.16.0

@@ -17,27 +17,9 @@ binary=${1:-target/debug/voxcast}
 cache=${VOXCAST_PEER_CACHE:-$HOME/.cache/voxcast-peer}
 mkdir -p "$cache"
 since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
-skip() {
-  if [ "${CI:-}" = true ]; then
-    echo "zarr interop: $1 (CI=true: failing)" >&2
-    exit 1
-  fi
-  echo "zarr interop skipped: $1" >&2
-  exit 0
-}
-if [ ! -x "$cache/venv/bin/python" ]; then
-  if ! python3 -m venv "$cache/venv" >/dev/null 2>&1; then
-    if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
-      apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-venv >/dev/null
-      rm -rf "$cache/venv"
-      python3 -m venv "$cache/venv" || skip "no python3 venv"
-    else
-      skip "no python3 venv"
-    fi
-  fi
-fi
-python="$cache/venv/bin/python"
-pip=("$python" -m pip -q --disable-pip-version-check)
+what="zarr interop"
+# shellcheck source=../lib/venv.sh
+. scripts/lib/venv.sh
 # zarr-python and ome-zarr-py with what they import for what check.py does (numpy,
 # packaging and typing_extensions at peer-data's pins). `import ome_zarr` alone needs dask,
 # pydantic (through ome-zarr-models), scipy and scikit-image (its scaler, imported at load),
