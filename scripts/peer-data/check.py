@@ -31,7 +31,6 @@ Usage: check.py DIR_OF_EXTRACTED_WHEELS VOXCAST_BINARY [PEER_CASES_DIR]
 
 import json
 import pathlib
-import subprocess
 import sys
 import tempfile
 import warnings
@@ -45,6 +44,7 @@ import peer_nrrd
 import peer_tiff
 import peer_vtk
 from peer_common import NotCompared, Refuses, value_difference
+from spawner import Spawner
 
 # The top folder of each wheel, and the project it belongs to.
 PROJECTS = {
@@ -102,35 +102,6 @@ def file_size(path):
         except Exception:  # an unreadable header: its own size only
             pass
     return size
-
-
-class Spawner:
-    """Runs commands through peer_spawn.py (a small process of its own: see there why), which
-    reports each one's own peak resident memory."""
-
-    def __init__(self):
-        here = pathlib.Path(__file__).resolve().parent
-        self.process = subprocess.Popen(
-            [sys.executable, "-I", "-S", "-B", str(here / "peer_spawn.py")],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-        )
-
-    def run(self, command, work, timeout=300):
-        """(exit code, stdout, stderr, peak resident KiB) of `command`; killed after `timeout`
-        s (exit code -9)."""
-        out, err = work / "stdout", work / "stderr"
-        request = {"argv": command, "stdout": str(out), "stderr": str(err), "timeout": timeout}
-        self.process.stdin.write(json.dumps(request) + "\n")
-        self.process.stdin.flush()
-        answer = json.loads(self.process.stdout.readline())
-        if "error" in answer:
-            raise SystemExit(f"peer data: cannot run {command[0]}: {answer['error']}")
-        decode = lambda f: f.read_bytes().decode("utf-8", "replace")
-        return answer["code"], decode(out), decode(err), answer["maxrss_kib"]
-
-    def close(self):
-        self.process.stdin.close()
-        self.process.wait()
 
 
 def ours(spawner, binary, path, work):
@@ -230,7 +201,7 @@ def main():
     listed = {o: [] for o in OUTCOMES}
     memory = {}  # project -> [largest peak, its bound, its file, largest peak/bound, its file]
     over = []
-    spawner = Spawner()  # started before the references load anything big
+    spawner = Spawner("peer data", 300)  # started before the references load anything big
     with tempfile.TemporaryDirectory() as tmp:
         floor_kib = spawner.run(["true"], pathlib.Path(tmp))[3]  # what nothing measures
     with tempfile.TemporaryDirectory() as tmp:

@@ -65,7 +65,7 @@ def main():
     if not args.python_only and not os.access(binary, os.X_OK):
         print(f"zarr interop: no voxcast binary at {args.binary}", file=sys.stderr)
         return 1
-    spawner = Spawner()
+    spawner = Spawner("zarr interop", 120)
     report = Report()
     with tempfile.TemporaryDirectory(prefix="voxcast-zarr-interop-") as tmp:
         root = args.keep or pathlib.Path(tmp)

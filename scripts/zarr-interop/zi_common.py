@@ -6,11 +6,13 @@ reading its outputs, and the per-case report.
 import json
 import math
 import pathlib
-import subprocess
 import sys
 from dataclasses import dataclass, field
 
 import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "peer-data"))
+from spawner import Spawner  # noqa: E402,F401 (check.py builds it from here)
 
 MIB = 1024 * 1024
 # The most resident memory one voxcast run may take on these small inputs.
@@ -69,35 +71,6 @@ def close(a, b, rel=1e-12):
     """True where the lists of numbers `a` and `b` are equal to `rel` (relative)."""
     return len(a) == len(b) and all(
         math.isclose(float(p), float(q), rel_tol=rel, abs_tol=1e-12) for p, q in zip(a, b))
-
-
-class Spawner:
-    """Runs commands through peer-data's peer_spawn.py (a small process of its own, so that
-    this one's numpy, zarr and dask are not counted in), which reports each one's own peak
-    resident memory (wait4 ru_maxrss)."""
-
-    def __init__(self):
-        spawn = pathlib.Path(__file__).resolve().parent.parent / "peer-data" / "peer_spawn.py"
-        self.process = subprocess.Popen(
-            [sys.executable, "-I", "-S", "-B", str(spawn)],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-        )
-
-    def run(self, command, work, timeout=120):
-        """(exit code, stdout, stderr, peak resident KiB) of `command`."""
-        out, err = work / "stdout", work / "stderr"
-        request = {"argv": command, "stdout": str(out), "stderr": str(err), "timeout": timeout}
-        self.process.stdin.write(json.dumps(request) + "\n")
-        self.process.stdin.flush()
-        answer = json.loads(self.process.stdout.readline())
-        if "error" in answer:
-            raise SystemExit(f"zarr interop: cannot run {command[0]}: {answer['error']}")
-        decode = lambda f: f.read_bytes().decode("utf-8", "replace")
-        return answer["code"], decode(out), decode(err), answer["maxrss_kib"]
-
-    def close(self):
-        self.process.stdin.close()
-        self.process.wait()
 
 
 @dataclass
