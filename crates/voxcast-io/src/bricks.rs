@@ -321,38 +321,24 @@ impl RawBricks {
     /// reading takes the region's voxels and one row.
     pub fn read_region(&self, region: &[Range<usize>; 3]) -> Result<Volume, IoError> {
         let little = self.endian == Endian::Little;
+        // One arm per type: the row's bytes turned into values of the file's byte order.
+        macro_rules! typed {
+            ($t:ty) => {
+                self.read_typed(region, |b| {
+                    if little {
+                        <$t>::from_le_bytes(b)
+                    } else {
+                        <$t>::from_be_bytes(b)
+                    }
+                })?
+                .into()
+            };
+        }
         let data = match self.voxel_type {
-            VoxelType::U8 => VoxelData::U8(self.read_typed(region, |b: [u8; 1]| b[0])?.into()),
-            VoxelType::U16 => VoxelData::U16(
-                self.read_typed(region, |b| {
-                    if little {
-                        u16::from_le_bytes(b)
-                    } else {
-                        u16::from_be_bytes(b)
-                    }
-                })?
-                .into(),
-            ),
-            VoxelType::I16 => VoxelData::I16(
-                self.read_typed(region, |b| {
-                    if little {
-                        i16::from_le_bytes(b)
-                    } else {
-                        i16::from_be_bytes(b)
-                    }
-                })?
-                .into(),
-            ),
-            VoxelType::F32 => VoxelData::F32(
-                self.read_typed(region, |b| {
-                    if little {
-                        f32::from_le_bytes(b)
-                    } else {
-                        f32::from_be_bytes(b)
-                    }
-                })?
-                .into(),
-            ),
+            VoxelType::U8 => VoxelData::U8(typed!(u8)),
+            VoxelType::U16 => VoxelData::U16(typed!(u16)),
+            VoxelType::I16 => VoxelData::I16(typed!(i16)),
+            VoxelType::F32 => VoxelData::F32(typed!(f32)),
         };
         let dims = region.clone().map(|r| r.len());
         let corner = glam::DVec3::new(
