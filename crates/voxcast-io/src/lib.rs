@@ -24,6 +24,7 @@
 //! every value exactly, else f32. Also: the built-in phantoms by name ([`open()`]) and PNG
 //! output of images ([`png`]).
 
+pub mod animation;
 pub mod atomic;
 pub mod bricks;
 pub mod contain;

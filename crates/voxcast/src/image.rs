@@ -27,6 +27,12 @@ impl Image {
         Image { width, height, pixels }
     }
 
+    /// An image of straight (unassociated) RGBA pixels, row-major, as [`Image::pixels`] gives
+    /// them; `None` when the count is not `width × height`.
+    pub fn from_straight(width: usize, height: usize, pixels: Vec<Vec4>) -> Option<Image> {
+        (width.checked_mul(height) == Some(pixels.len())).then_some(Image { width, height, pixels })
+    }
+
     /// Width in pixels.
     pub fn width(&self) -> usize {
         self.width
@@ -68,5 +74,8 @@ mod tests {
         let img = Image::from_associated(1, 1, vec![Vec4::new(0.25, 0.0, 0.5, 0.5)]);
         assert_eq!(img.pixel(0, 0), Vec4::new(0.5, 0.0, 1.0, 0.5));
         assert_eq!(img.to_rgba8(), vec![128, 0, 255, 128]);
+        let again = Image::from_straight(1, 1, img.pixels().to_vec()).unwrap();
+        assert_eq!(again, img);
+        assert!(Image::from_straight(2, 1, img.pixels().to_vec()).is_none());
     }
 }
