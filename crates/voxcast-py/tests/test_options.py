@@ -88,3 +88,10 @@ def test_the_input_file_is_not_modified(tmp_path):
     v = voxcast.open(raw, dims=(8, 8, 8), type="u16")
     voxcast.render(v, size=16)
     assert raw.read_bytes() == before
+
+
+def test_the_typed_options_are_the_accepted_ones():
+    """RenderOptions (what editors complete) lists exactly the keywords render takes."""
+    from voxcast import _render
+
+    assert set(voxcast.RenderOptions.__annotations__) == set(_render._KEYS) | set(_render._OWN)

@@ -10,6 +10,7 @@ The renderer is voxcast's library (the CLI's, the same pixels); the options are 
 """
 
 from ._image import Image
+from ._options import RenderOptions
 from ._render import MODE_ALIASES, OptionError, Renderer, orbit, render, save_animation
 from ._transfer import COLORMAP_NAMES, TransferFunction
 from ._voxcast import PRESETS, __version__
@@ -24,6 +25,7 @@ __all__ = [
     "MODE_ALIASES",
     "NATIVE_DTYPES",
     "OptionError",
+    "RenderOptions",
     "PRESETS",
     "Renderer",
     "TransferFunction",

@@ -6,12 +6,17 @@ from __future__ import annotations
 import difflib
 import json
 import os
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Union
 
 from . import _voxcast
 from ._image import Image
 from ._transfer import TransferFunction
 from ._volume import Volume, as_volume
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
+
+    from ._options import RenderOptions
 
 
 class OptionError(TypeError, ValueError):
@@ -220,12 +225,12 @@ class Renderer:
     costs 36 renders, not 36 set-ups. ``options`` are defaults for every frame
     (:func:`render`'s keywords); a frame's keywords win over them."""
 
-    def __init__(self, volume: Union[Volume, Any], **options: Any) -> None:
+    def __init__(self, volume: Union[Volume, Any], **options: Unpack[RenderOptions]) -> None:
         self.volume = as_volume(volume)
         _scene(options)  # checks them now
         self.options = dict(options)
 
-    def render(self, **options: Any) -> Image:
+    def render(self, **options: Unpack[RenderOptions]) -> Image:
         """One frame (keywords as :func:`render`'s, over this renderer's)."""
         scene, inline, threads, as_float = _scene({**self.options, **options})
         array, transparent = _voxcast.render(self.volume._native, scene, inline, threads, as_float)
@@ -239,7 +244,7 @@ class Renderer:
         delay_ms: int = 100,
         start: float = 0.0,
         degrees: float = 360.0,
-        **options: Any,
+        **options: Unpack[RenderOptions],
     ) -> List[Image]:
         """``frames`` frames turning about the view-up axis by ``degrees`` in all (azimuth
         ``start``, ``start + degrees/frames``, …); with ``path`` (.gif, or .png for APNG)
@@ -268,7 +273,7 @@ def save_animation(
     _voxcast.encode_frames(frames, int(delay_ms), transparent, None, os.fspath(path))
 
 
-def render(volume: Union[Volume, Any], **options: Any) -> Image:
+def render(volume: Union[Volume, Any], **options: Unpack[RenderOptions]) -> Image:
     """Renders a volume (a :class:`Volume`, a 3D numpy array read in place, or a path) with
     the options of ``voxcast render``, as keywords; returns an :class:`Image`.
 
@@ -299,7 +304,9 @@ def render(volume: Union[Volume, Any], **options: Any) -> Image:
     return Renderer(volume).render(**options)
 
 
-def orbit(volume: Union[Volume, Any], frames: int = 36, **options: Any) -> List[Image]:
+def orbit(
+    volume: Union[Volume, Any], frames: int = 36, **options: Unpack[RenderOptions]
+) -> List[Image]:
     """Renders ``frames`` views around the volume (see :meth:`Renderer.orbit`): one volume
     set-up, ``frames`` renders; ``path=`` writes them as an animated GIF or PNG."""
     return Renderer(volume).orbit(frames, **options)
