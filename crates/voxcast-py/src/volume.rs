@@ -100,7 +100,9 @@ impl NativeVolume {
                 dtype.str()?
             )));
         };
-        let volume = Volume::new(geometry, data).map_err(|e| value_error(e.to_string()))?;
+        // The value range is one pass over the voxels: the interpreter runs on meanwhile.
+        let volume = py.detach(|| Volume::new(geometry, data));
+        let volume = volume.map_err(|e| value_error(e.to_string()))?;
         NativeVolume::made(volume, Some(array.clone().unbind()), space)
     }
 
@@ -131,8 +133,8 @@ impl NativeVolume {
             )));
         }
         let endian = if cfg!(target_endian = "big") { Endian::Big } else { Endian::Little };
-        let data = py.detach(|| decode_scalars(bytes, ty, endian));
-        let volume = Volume::new(geometry, data).map_err(|e| value_error(e.to_string()))?;
+        let volume = py.detach(|| Volume::new(geometry, decode_scalars(bytes, ty, endian)));
+        let volume = volume.map_err(|e| value_error(e.to_string()))?;
         NativeVolume::made(volume, None, space)
     }
 
