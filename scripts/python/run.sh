@@ -29,7 +29,10 @@ t=$(date +%s.%N)
 "${pip[@]}" install --no-deps "${packages[@]}" >/dev/null 2>&1 || skip "cannot install ${packages[*]}"
 echo "python package: ${#packages[@]} pinned test packages ready in $(since "$t") s"
 t=$(date +%s.%N)
-MATURIN_PEP517_ARGS="--profile dev" "${pip[@]}" install ./crates/voxcast-py
+# maturin pinned too: PIP_CONSTRAINT reaches the pip that fills the isolated build env.
+echo "maturin==1.16.0" > "$cache/build-constraints.txt"
+PIP_CONSTRAINT="$cache/build-constraints.txt" MATURIN_PEP517_ARGS="--profile dev" \
+  "${pip[@]}" install ./crates/voxcast-py
 echo "python package: pip install ./crates/voxcast-py (dev profile) in $(since "$t") s"
 t=$(date +%s.%N)
 "$python" -c 'import time; t = time.perf_counter(); import voxcast; print(f"python package: import voxcast {1000 * (time.perf_counter() - t):.0f} ms")'
