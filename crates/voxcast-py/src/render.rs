@@ -1,6 +1,8 @@
 //! One frame: a scene (the keyword arguments, as the scene file's JSON) resolved against a
 //! volume and rendered by the library, exactly as `voxcast render` renders it.
 
+use std::sync::{Arc, Mutex, OnceLock};
+
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
@@ -70,17 +72,32 @@ pub fn render<'py>(
     Ok((array, alpha))
 }
 
-/// The worker pool for `threads` (`None` or 0: rayon's global pool, all cores).
-fn pool(threads: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
-    match threads {
-        None | Some(0) => Ok(None),
+/// A pool and its thread count.
+type Kept = (usize, Arc<rayon::ThreadPool>);
+
+/// The worker pool for `threads` (`None` or 0: rayon's global pool, all cores). The last
+/// pool made is kept (one: its workers idle between frames), as the CLI keeps one for a
+/// whole bench, so that frames with the same count do not pay for starting their workers.
+fn pool(threads: Option<usize>) -> PyResult<Option<Arc<rayon::ThreadPool>>> {
+    static LAST: OnceLock<Mutex<Option<Kept>>> = OnceLock::new();
+    let n = match threads {
+        None | Some(0) => return Ok(None),
         Some(n) if n > MAX_THREADS => {
-            Err(value_error(format!("threads={n} is more than {MAX_THREADS}")))
+            return Err(value_error(format!("threads={n} is more than {MAX_THREADS}")))
         }
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map(Some)
-            .map_err(|e| value_error(e.to_string())),
+        Some(n) => n,
+    };
+    let mut last = LAST.get_or_init(Default::default).lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((count, pool)) = last.as_ref() {
+        if *count == n {
+            return Ok(Some(pool.clone()));
+        }
     }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| value_error(e.to_string()))?;
+    let pool = Arc::new(pool);
+    *last = Some((n, pool.clone()));
+    Ok(Some(pool))
 }
