@@ -32,28 +32,50 @@ def test_the_buffer_is_shared_so_writes_show_through(shepp):
     assert voxcast.render(voxcast.Volume(array), mode="mip", view="z").to_png() == after.to_png()
 
 
+_PEAK_SCRIPT = textwrap.dedent(
+    """
+    import resource, sys, numpy as np, voxcast
+    peak = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    # Warm up: the extension's code pages and the worker threads become resident on a first
+    # render of anything; what follows measures what this array's render adds.
+    voxcast.render(np.ones((8, 8, 8), np.uint8), size=(256, 256), shading=True)
+    # Filled slice by slice, so that nothing transient raises the peak beyond the array.
+    n = 256
+    array = np.empty((n, n, n), np.uint8, order="F" if sys.argv[1] == "fortran" else "C")
+    y, x = np.mgrid[0:n, 0:n]
+    for z in range(n):
+        r2 = (x - n / 2) ** 2 + (y - n / 2) ** 2 + (z - n / 2) ** 2
+        array[z] = np.where(r2 < (0.4 * n) ** 2, 200, 0)
+    del x, y, r2
+    before = peak()
+    volume = voxcast.Volume(array)
+    image = voxcast.render(volume, size=(256, 256), shading=True)
+    print(peak() - before, array.nbytes // 1024, int(volume.copied))
+    """
+)
+
+
+def _peak_growth(order):
+    out = subprocess.run([sys.executable, "-c", _PEAK_SCRIPT, order], capture_output=True, text=True, check=True)
+    grown, array_kib, copied = map(int, out.stdout.split())
+    return grown, array_kib, bool(copied)
+
+
 def test_peak_memory_grows_far_less_than_the_array():
     """A 256³ uint8 array (16 MiB) renders without a copy of its voxels: the peak resident
-    memory of a fresh Python process grows by less than half the array (measured by the OS,
-    ru_maxrss), image buffers included."""
-    script = textwrap.dedent(
-        """
-        import resource, numpy as np, voxcast
-        array = np.ascontiguousarray(voxcast.open("phantom:marschner-lobb:256:u8").array)
-        array = array.copy()  # owned by numpy; the phantom's own voxels dropped
-        import gc; gc.collect()
-        peak = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        before = peak()
-        volume = voxcast.Volume(array)
-        image = voxcast.render(volume, size=(256, 256), shading=True)
-        print(before, peak(), array.nbytes // 1024)
-        """
-    )
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
-    before, after, array_kib = map(int, out.stdout.split())
-    grown = after - before
-    print(f"peak RSS grew {grown} KiB for a {array_kib} KiB array")
-    assert grown < array_kib // 2, f"peak RSS grew {grown} KiB for a {array_kib} KiB array"
+    memory of a fresh Python process (ru_maxrss, from the OS) grows by less than three
+    quarters of the array (measured: 9.9 MiB). What it grows by is the library's skip
+    structures, which the CLI builds too (the packet kernel's value ranges per 4³ block at
+    three margins, 24 bytes per block: 6 MiB here; the frame's visibility tables, 0.8 MiB)
+    and the frame's buffers. The same render of a Fortran-ordered array, which must be
+    copied, grows by three quarters of the array more: the bound tells a copy from none."""
+    grown, array_kib, copied = _peak_growth("c")
+    print(f"in place: peak RSS grew {grown} KiB for a {array_kib} KiB array")
+    assert not copied
+    assert grown < array_kib * 3 // 4, f"peak RSS grew {grown} KiB for a {array_kib} KiB array"
+    grown_copy, _, copied = _peak_growth("fortran")
+    print(f"copied: peak RSS grew {grown_copy} KiB")
+    assert copied and grown_copy > grown + array_kib * 3 // 4
 
 
 def test_fortran_and_strided_arrays_are_copied_or_refused(shepp):

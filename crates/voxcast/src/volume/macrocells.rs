@@ -97,10 +97,16 @@ impl FineCells {
     pub fn build(volume: &Volume) -> FineCells {
         let n = volume.dims();
         let dims = block_dims(n, FINE_CELL);
-        // (Widened by a whole block: the union of the neighbours' plain ranges, cheaper.)
-        let plain = with_voxels!(volume.data(), v => widened_ranges(v, n, dims, FINE_CELL, 0));
+        // Widened by a whole block: the union of the neighbours' plain ranges, cheaper. It is
+        // made first, so that the plain ranges are dropped before the other margins are
+        // scanned (the peak memory is the three kept tables, not four).
+        let whole = {
+            let plain = with_voxels!(volume.data(), v => widened_ranges(v, n, dims, FINE_CELL, 0));
+            dilate(&plain, dims)
+        };
+        let mut whole = Some(whole);
         let widened = FINE_MARGINS.map(|m| match m {
-            FINE_CELL => dilate(&plain, dims),
+            FINE_CELL => whole.take().expect("one margin is a whole block"),
             m => with_voxels!(volume.data(), v => widened_ranges(v, n, dims, FINE_CELL, m)),
         });
         FineCells { dims, widened }
@@ -137,33 +143,32 @@ fn widened_ranges<T: Voxel>(
         (b * size).saturating_sub(margin)..=((b + 1) * size + margin).min(n[axis] - 1)
     };
     let union = Span::union;
-    let slabs: Vec<Vec<Span>> = (0..mz)
-        .into_par_iter()
-        .map(|c| {
-            // rows[a + mx·j]: voxel row j over block a's x span, through the slab's slices.
-            let mut rows = vec![EMPTY; mx * n[1]];
-            for k in span(c, 2) {
-                for j in 0..n[1] {
-                    let row = &v[n[0] * (j + n[1] * k)..][..n[0]];
-                    for a in 0..mx {
-                        let r = &mut rows[a + mx * j];
-                        for x in &row[span(a, 0)] {
-                            let x = x.to_f32();
-                            // A NaN voxel: the block is never empty.
-                            *r = if x.is_nan() { Span::ALL } else { union(*r, Span::new(x, x)) };
-                        }
+    // Each slab of blocks along z fills its own part of the output (no per-slab vectors to
+    // concatenate: the peak is the output and one row table per worker).
+    let mut out = vec![EMPTY; mx * my * mz];
+    out.par_chunks_mut(mx * my).enumerate().for_each(|(c, slab)| {
+        // rows[a + mx·j]: voxel row j over block a's x span, through the slab's slices.
+        let mut rows = vec![EMPTY; mx * n[1]];
+        for k in span(c, 2) {
+            for j in 0..n[1] {
+                let row = &v[n[0] * (j + n[1] * k)..][..n[0]];
+                for a in 0..mx {
+                    let r = &mut rows[a + mx * j];
+                    for x in &row[span(a, 0)] {
+                        let x = x.to_f32();
+                        // A NaN voxel: the block is never empty.
+                        *r = if x.is_nan() { Span::ALL } else { union(*r, Span::new(x, x)) };
                     }
                 }
             }
-            let rows = &rows;
-            (0..my)
-                .flat_map(|b| {
-                    (0..mx).map(move |a| span(b, 1).fold(EMPTY, |r, j| union(r, rows[a + mx * j])))
-                })
-                .collect()
-        })
-        .collect();
-    slabs.concat()
+        }
+        for b in 0..my {
+            for a in 0..mx {
+                slab[a + mx * b] = span(b, 1).fold(EMPTY, |r, j| union(r, rows[a + mx * j]));
+            }
+        }
+    });
+    out
 }
 
 /// Blocks of `size`³ cells per axis, and the value range of each (x fastest).
