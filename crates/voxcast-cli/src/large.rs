@@ -7,7 +7,6 @@
 //! folder), so that bricks the transfer function makes invisible are never read. Other
 //! formats above the limit are refused, naming the limit.
 
-use std::io::IsTerminal;
 use std::ops::Range;
 use std::path::PathBuf;
 
@@ -225,22 +224,14 @@ pub fn render(
     let grid = BrickGrid::new(geometry.dims(), side)?;
     let summary = voxcast_io::bricks::summary(file, &grid, 0, cache_dir().as_deref())?;
     let mut resolved = bricked.resolve_parts(&geometry, &summary.range(), None).map_err(cli)?;
+    crate::scene::warn_preset(scene, &summary.range());
     if let Some(finest) = pin {
         resolved.transfer = voxcast::render::lod::pinned_transfer(resolved.transfer, finest);
     }
     let source = Source { file, summary, grid, ghost };
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let bar = indicatif::ProgressBar::new(grid.len() as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} bricks {elapsed}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        bar
-    });
-    let mut progress = |done: usize, _total: usize| {
-        if let Some(b) = &bar {
-            b.set_position(done as u64);
-        }
+    let bar = crate::progress::Progress::bar(grid.len() as u64, "bricks");
+    let mut progress = |done: usize, total: usize| {
+        crate::progress::set(&bar, done as u64, total as u64);
     };
     let out = render_source(
         &source,
@@ -250,9 +241,7 @@ pub fn render(
         None,
         &mut progress,
     )?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    drop(bar);
     let explicit = bricked
         .explicit_parts(&geometry, &source.summary.range(), &resolved.camera)
         .map_err(cli)?;

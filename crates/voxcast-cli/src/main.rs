@@ -15,6 +15,7 @@ mod distributed;
 mod label;
 mod large;
 mod levels;
+mod progress;
 mod scene;
 
 use clap::{Parser, Subcommand};

@@ -30,6 +30,14 @@ pub fn open_volume(scene: &Scene) -> Result<Volume> {
     Ok(opened.volume)
 }
 
+/// Prints the scene's preset warning for data over `range`, if any
+/// ([`Scene::preset_warning`]): the render goes on.
+pub fn warn_preset(scene: &Scene, range: &voxcast::volume::ValueRange) {
+    if let Some(warning) = scene.preset_warning(range) {
+        eprintln!("warning: {warning}");
+    }
+}
+
 /// A scene error as the command line words it.
 pub fn cli(e: SceneError) -> anyhow::Error {
     anyhow::anyhow!(flag_words(&e))

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use glam::DVec3;
 use voxcast::camera::{AxisView, Camera, Orbit, Projection};
-use voxcast::classify::{preset, TransferFunction, TransferFunction2d};
+use voxcast::classify::{preset, unit_mismatch, TransferFunction, TransferFunction2d};
 use voxcast::render::{capability, Classification, Clip, Mode, ModeKind, Plane, RayCasting};
 use voxcast::render::{Bricking, RenderSettings, Strategy, StrategyKind};
 use voxcast::shade::BlinnPhong;
@@ -258,6 +258,20 @@ impl Scene {
         }
     }
 
+    /// A warning when the scene's preset is in data units (Hounsfield units) that data over
+    /// `range` cannot be in (the rule is [`voxcast::classify::unit_mismatch`]'s), worded
+    /// with the flag for the command line and the viewer alike; `None` when it may fit, or
+    /// when a `tf` file or no preset is given.
+    pub fn preset_warning(&self, range: &ValueRange) -> Option<String> {
+        let name = self.preset.as_deref().filter(|_| self.tf.is_none())?;
+        let why = unit_mismatch(name, range)?;
+        Some(format!(
+            "--preset {name} is in Hounsfield units, but the data range is {}..{}: {why} \
+             (use --preset {name}:relative to spread it over the data range)",
+            range.min, range.max
+        ))
+    }
+
     /// The camera placement: an axis view takes none of the orbit keys.
     pub fn view(&self) -> Result<View, SceneError> {
         if let Some(axis) = self.view {
@@ -407,6 +421,30 @@ mod tests {
             scene(r#"{"mode": "mip", "shading": true}"#).check(),
             Err(SceneError::Render(voxcast::render::RenderError::Unsupported(_)))
         ));
+    }
+
+    #[test]
+    fn a_hu_preset_on_unit_data_warns_and_relative_does_not() {
+        let unit = ValueRange { min: 0.0, max: 1.0, mean: 0.5 };
+        let w = scene(r#"{"preset": "ct-skin"}"#).preset_warning(&unit).unwrap();
+        assert!(
+            w.starts_with("--preset ct-skin is in Hounsfield units, but the data range is 0..1: "),
+            "{w}"
+        );
+        assert!(w.ends_with("(use --preset ct-skin:relative to spread it over the data range)"));
+        for json in [
+            r#"{"preset": "ct-skin:relative"}"#,
+            r#"{"preset": "mri"}"#,
+            r#"{}"#,
+            r#"{"preset": "ct-skin", "tf": "x.json"}"#,
+        ] {
+            assert_eq!(scene(json).preset_warning(&unit), None, "{json}");
+        }
+        let ct = ValueRange { min: -1024.0, max: 2000.0, mean: -500.0 };
+        assert_eq!(scene(r#"{"preset": "ct-bone"}"#).preset_warning(&ct), None);
+        // The relative form resolves: its span is the data range.
+        let tf = scene(r#"{"preset": "ct-skin:relative"}"#).transfer_function(&unit, None);
+        assert_eq!(tf.unwrap().value_span(), (0.0, 1.0));
     }
 
     #[test]

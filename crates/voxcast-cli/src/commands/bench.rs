@@ -50,6 +50,7 @@ impl BenchCommand {
         let scene = crate::levels::resolve(&scene, pyramid.as_ref())?;
         let volume = open_volume(&scene)?;
         let mut frame = scene.resolve(&volume, None).map_err(cli)?;
+        crate::scene::warn_preset(&scene, &volume.value_range());
         if let Some(finest) = &pin {
             frame.transfer = voxcast::render::lod::pinned_transfer(frame.transfer, finest);
         }
@@ -60,12 +61,17 @@ impl BenchCommand {
             let (prepared, setup_ms) = Prepared::new(&volume, &camera, &tf, &settings)?;
             let (_, stats) = prepared.frame(&volume, &camera, &tf, &settings)?;
             let mut times = Vec::with_capacity(frames);
+            let bar = crate::progress::Progress::bar(frames as u64, "frames");
             for _ in 0..frames {
                 let start = Instant::now();
                 let frame = prepared.frame(&volume, &camera, &tf, &settings)?;
                 times.push(start.elapsed().as_secs_f64() * 1e3);
                 std::hint::black_box(frame);
+                if let Some(b) = &bar {
+                    b.inc();
+                }
             }
+            drop(bar);
             Ok::<_, RenderError>((times, setup_ms, stats, rayon::current_num_threads()))
         })??;
         let mut sorted = times.clone();

@@ -60,6 +60,7 @@ impl CompareCommand {
         base.mode = None;
         let volume = open_volume(&base)?;
         let range = volume.value_range();
+        crate::scene::warn_preset(&base, &range);
         let middle = (range.min + 0.5 * range.width()) as f32;
         if base.size.is_none() && base.view.is_none() {
             base.size = Some(Size(256, 256));
@@ -92,6 +93,7 @@ impl CompareCommand {
             anyhow::bail!("--strategies renders every strategy; leave out --strategy");
         }
         let volume = open_volume(&base)?;
+        crate::scene::warn_preset(&base, &volume.value_range());
         if base.size.is_none() && base.view.is_none() {
             base.size = Some(Size(256, 256));
         }

@@ -2,7 +2,6 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use voxcast_io::bricks::Regions;
@@ -62,6 +61,8 @@ impl ConvertCommand {
         if name.ends_with(".zarr") {
             return self.write_pyramid(limit);
         }
+        // Reading and writing count no steps here: a spinner (after a second, on a terminal).
+        let _spinner = crate::progress::Progress::spinner("converting");
         if let Some(file) = crate::large::oversized(&self.input.scene(), limit)? {
             // The voxels in a stream, one z slice at a time.
             if name.ends_with(".nrrd") {
@@ -92,6 +93,7 @@ impl ConvertCommand {
             )?;
         } else if name.ends_with(".raw") {
             voxcast_io::raw::write_raw(&self.output, volume)?;
+            drop(_spinner);
             let [x, y, z] = volume.dims();
             eprintln!(
                 "wrote {}: {x}x{y}x{z} {} little-endian (read it back with --dims {x},{y},{z} --type {})",
@@ -130,27 +132,11 @@ impl ConvertCommand {
             .unwrap_or("volume")
             .to_owned();
         let write = |source: &dyn Regions| -> Result<()> {
-            let bar = std::io::stderr().is_terminal().then(|| {
-                let bar = indicatif::ProgressBar::new(0);
-                bar.set_style(
-                    indicatif::ProgressStyle::with_template(
-                        "{bar:40} {pos}/{len} chunks {elapsed}",
-                    )
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-                );
-                bar
-            });
-            let progress = |done: u64, total: u64| {
-                if let Some(b) = &bar {
-                    b.set_length(total);
-                    b.set_position(done);
-                }
-            };
+            let bar = crate::progress::Progress::bar(0, "chunks");
+            let progress = |done: u64, total: u64| crate::progress::set(&bar, done, total);
             let written =
                 voxcast_io::zarr::write_pyramid(source, &self.output, &name, &options, &progress)?;
-            if let Some(b) = bar {
-                b.finish_and_clear();
-            }
+            drop(bar);
             for w in &written.warnings {
                 eprintln!("warning: {}: {w}", self.output.display());
             }

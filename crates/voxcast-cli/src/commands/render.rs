@@ -89,12 +89,16 @@ impl RenderCommand {
         pin: Option<&voxcast::Geometry>,
     ) -> Result<()> {
         let mut frame = scene.resolve(volume, None).map_err(cli)?;
+        crate::scene::warn_preset(&scene, &volume.value_range());
         if let Some(finest) = pin {
             frame.transfer = voxcast::render::lod::pinned_transfer(frame.transfer, finest);
         }
         let (settings, camera, tf) = (&frame.settings, &frame.camera, &frame.transfer);
+        // The library counts no pixels for us: a spinner (after a second, on a terminal).
+        let spinner = crate::progress::Progress::spinner("rendering");
         let (image, _stats) =
             with_threads(self.threads, || voxcast::render(volume, camera, tf, settings))??;
+        drop(spinner);
         let alpha = settings.background == Background::Transparent;
         let explicit = match &self.save_scene {
             Some(_) => scene.explicit(volume, camera).map_err(cli)?,

@@ -131,6 +131,16 @@ pub enum TfError {
         /// The known names, comma-separated.
         known: String,
     },
+    /// A preset name with a suffix other than `:relative`.
+    #[error(
+        "preset {name:?}: unknown suffix \":{suffix}\"; the accepted form is NAME or NAME:relative"
+    )]
+    UnknownPresetSuffix {
+        /// The name as given.
+        name: String,
+        /// The suffix after the colon.
+        suffix: String,
+    },
 }
 
 impl From<serde_json::Error> for TfError {

@@ -46,6 +46,6 @@ mod transfer;
 
 pub use error::{PointList, TfError};
 pub use gradient_opacity::GradientOpacity;
-pub use presets::{preset, PRESET_NAMES};
+pub use presets::{preset, unit_mismatch, PRESET_NAMES, RELATIVE_SUFFIX};
 pub use tf2d::{TransferFunction2d, Widget};
 pub use transfer::{ColorPoint, OpacityPoint, TransferFunction};

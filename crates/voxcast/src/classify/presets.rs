@@ -28,10 +28,65 @@ use crate::volume::ValueRange;
 /// The names [`preset`] knows.
 pub const PRESET_NAMES: &[&str] = &["grey", "ct-bone", "ct-skin", "mri", "hot", "viridis"];
 
-/// The preset `name` for a volume whose values span `range` (used by normalized presets).
-/// An unknown name is an error that lists the known ones.
+/// The suffix that places a data-unit preset over the data range: `ct-skin:relative`.
+pub const RELATIVE_SUFFIX: &str = ":relative";
+
+/// The preset `name` for a volume whose values span `range` (used by normalized presets,
+/// and by a data-unit preset written `NAME:relative`). An unknown name or suffix is an error
+/// that lists the accepted forms.
+///
+/// `NAME:relative` maps a data-unit preset's control points linearly from its own span (its
+/// first to its last control point, −3024…3071 HU for the CT presets) onto `range.min…max`
+/// (widened to [min, min + 1] when min = max): `v ↦ min + (v − first)/(last − first)·(max −
+/// min)`. A normalized preset is already relative; the suffix leaves it unchanged.
 pub fn preset(name: &str, range: &ValueRange) -> Result<TransferFunction, TfError> {
-    let def = match name {
+    let (name, relative) = split_suffix(name)?;
+    let def = lookup(name)?;
+    if relative && def.space == Space::Data {
+        def.build_relative(range)
+    } else {
+        def.build(range)
+    }
+}
+
+/// Why a data-unit preset cannot fit `range`, or `None` when it may (a normalized preset, one
+/// written `NAME:relative`, or data that may be in its units). The rule, for a preset in
+/// Hounsfield units: the data cannot be HU when no value is below 0 (a CT in HU that
+/// holds any air reaches about −1000 HU; 0…255 images, 0…1 phantoms and unrescaled unsigned
+/// CT all have min ≥ 0), or when the range misses the preset's visible span altogether (max
+/// at or below the value where its opacity starts to rise, or min at or above its last
+/// control point). Unknown names are `None` here; [`preset`] reports them.
+pub fn unit_mismatch(name: &str, range: &ValueRange) -> Option<&'static str> {
+    let (name, relative) = split_suffix(name).ok()?;
+    let def = lookup(name).ok()?;
+    if relative || def.space != Space::Data {
+        return None;
+    }
+    let rise = def.opacity.windows(2).find(|w| w[1].1 > 0.0).map_or(f64::MAX, |w| w[0].0);
+    let last = def.opacity.last().map_or(f64::MAX, |p| p.0);
+    if range.max <= rise || range.min >= last {
+        Some("it misses the preset's visible values altogether")
+    } else if range.min >= 0.0 {
+        Some("no value is below 0, where CT air lies at about −1000 HU")
+    } else {
+        None
+    }
+}
+
+/// `NAME` and whether it ends in [`RELATIVE_SUFFIX`]; another suffix is an error.
+fn split_suffix(name: &str) -> Result<(&str, bool), TfError> {
+    match name.split_once(':') {
+        None => Ok((name, false)),
+        Some((base, "relative")) => Ok((base, true)),
+        Some((_, suffix)) => {
+            Err(TfError::UnknownPresetSuffix { name: name.to_string(), suffix: suffix.to_string() })
+        }
+    }
+}
+
+/// The definition called `name`.
+fn lookup(name: &str) -> Result<Def, TfError> {
+    Ok(match name {
         "grey" => GREY,
         "ct-bone" => CT_BONE,
         "ct-skin" => CT_SKIN,
@@ -44,8 +99,7 @@ pub fn preset(name: &str, range: &ValueRange) -> Result<TransferFunction, TfErro
                 known: PRESET_NAMES.join(", "),
             })
         }
-    };
-    def.build(range)
+    })
 }
 
 /// A preset's control points, as its source writes them.
@@ -61,6 +115,21 @@ impl Def {
     fn build(&self, range: &ValueRange) -> Result<TransferFunction, TfError> {
         let map = ValueMap::new(self.space, range)?;
         let value = |v: f64| map.value(v / self.scale);
+        let color =
+            self.color.iter().map(|&(v, rgb)| ColorPoint { value: value(v), rgb }).collect();
+        let opacity =
+            self.opacity.iter().map(|&(v, alpha)| OpacityPoint { value: value(v), alpha });
+        TransferFunction::new(color, opacity.collect())
+    }
+
+    /// The points mapped from the preset's own span (first to last control point, colour
+    /// and opacity together) onto `range` (see [`preset`]).
+    fn build_relative(&self, range: &ValueRange) -> Result<TransferFunction, TfError> {
+        let map = ValueMap::new(Space::Normalized, range)?;
+        let written = self.color.iter().map(|p| p.0).chain(self.opacity.iter().map(|p| p.0));
+        let (first, last) =
+            written.fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        let value = |v: f64| map.value((v - first) / (last - first));
         let color =
             self.color.iter().map(|&(v, rgb)| ColorPoint { value: value(v), rgb }).collect();
         let opacity =
@@ -275,6 +344,62 @@ mod tests {
             let got = v.color_at(i);
             assert!((0..3).all(|k| (got[k] - want[k]).abs() < 0.0025), "{i}: {got:?}");
         }
+    }
+
+    #[test]
+    fn relative_ct_presets_span_the_data_range() {
+        let unit = ValueRange { min: 0.0, max: 1.0, mean: 0.5 };
+        for range in [U8, CT, unit] {
+            let skin = preset("ct-skin:relative", &range).unwrap();
+            assert_eq!(skin.value_span(), (range.min, range.max));
+            // −155.407 HU sits at (−155.407 + 3024)/6095 of the way up.
+            let rise = range.min + (-155.407 + 3024.0) / 6095.0 * (range.max - range.min);
+            assert!(skin.opacity_at(rise - 1e-9 * range.max.abs().max(1.0)) == 0.0);
+            assert!(skin.opacity_at(range.max) > 0.8);
+        }
+        // On the data range the presets were written for, relative is the identity.
+        let hu = ValueRange { min: -3024.0, max: 3071.0, mean: 0.0 };
+        for name in ["ct-bone", "ct-skin"] {
+            let a = preset(name, &hu).unwrap();
+            let b = preset(&format!("{name}:relative"), &hu).unwrap();
+            assert_eq!(a.color_points(), b.color_points(), "{name}");
+        }
+        // Normalized presets are already relative.
+        assert_eq!(preset("mri:relative", &U8).unwrap(), preset("mri", &U8).unwrap());
+    }
+
+    #[test]
+    fn a_hu_preset_on_data_that_cannot_be_hu_is_named() {
+        let unit = ValueRange { min: 0.0, max: 1.0, mean: 0.5 };
+        assert!(unit_mismatch("ct-skin", &unit).is_some());
+        assert!(unit_mismatch("ct-bone", &U8).is_some());
+        assert!(
+            unit_mismatch("ct-skin", &ValueRange { min: 0.0, max: 4095.0, mean: 1.0 }).is_some()
+        );
+        // Entirely below where the opacity rises, or above the last point.
+        let below = ValueRange { min: -2000.0, max: -500.0, mean: -1000.0 };
+        assert!(unit_mismatch("ct-skin", &below).is_some());
+        let above = ValueRange { min: -10.0, max: 9000.0, mean: 0.0 };
+        assert!(unit_mismatch("ct-skin", &above).is_none());
+        let beyond = ValueRange { min: 4000.0, max: 9000.0, mean: 5000.0 };
+        assert!(unit_mismatch("ct-bone", &beyond).is_some());
+        // A CT in HU, a relative preset, a normalized preset, an unknown name: nothing.
+        assert_eq!(unit_mismatch("ct-skin", &CT), None);
+        assert_eq!(unit_mismatch("ct-skin:relative", &unit), None);
+        assert_eq!(unit_mismatch("mri", &unit), None);
+        assert_eq!(unit_mismatch("bone", &unit), None);
+    }
+
+    #[test]
+    fn an_unknown_suffix_names_the_accepted_form() {
+        let e = preset("ct-skin:absolute", &U8).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "preset \"ct-skin:absolute\": unknown suffix \":absolute\"; the accepted form is \
+             NAME or NAME:relative"
+        );
+        let e = preset("skin:relative", &U8).unwrap_err().to_string();
+        assert!(e.starts_with("unknown preset \"skin\""), "{e}");
     }
 
     #[test]
