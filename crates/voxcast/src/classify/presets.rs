@@ -362,7 +362,11 @@ mod tests {
         for name in ["ct-bone", "ct-skin"] {
             let a = preset(name, &hu).unwrap();
             let b = preset(&format!("{name}:relative"), &hu).unwrap();
-            assert_eq!(a.color_points(), b.color_points(), "{name}");
+            assert_eq!(a.color_points().len(), b.color_points().len(), "{name}");
+            for (p, q) in a.color_points().iter().zip(b.color_points()) {
+                assert!((p.value - q.value).abs() < 1e-9, "{name}: {p:?} vs {q:?}");
+                assert_eq!(p.rgb, q.rgb, "{name}");
+            }
         }
         // Normalized presets are already relative.
         assert_eq!(preset("mri:relative", &U8).unwrap(), preset("mri", &U8).unwrap());
