@@ -4,7 +4,9 @@
 use std::sync::{Arc, Mutex, OnceLock};
 
 use numpy::{PyArray1, PyArrayMethods};
-use pyo3::exceptions::PyKeyboardInterrupt;
+use std::ffi::CString;
+
+use pyo3::exceptions::{PyKeyboardInterrupt, PyUserWarning};
 use pyo3::prelude::*;
 
 use voxcast::composite::Background;
@@ -38,6 +40,12 @@ pub fn render<'py>(
     }
     let volume = volume.get().volume.clone();
     let frame = scene.resolve(&volume, tf).map_err(scene_error)?;
+    if let Some(warning) = scene.preset_warning(&volume.value_range()) {
+        // The CLI's warning line, in keywords, as a Python warning (an error where the
+        // warnings filter says so).
+        let text = CString::new(warning.replace("--preset ", "preset=")).unwrap_or_default();
+        PyErr::warn(py, &py.get_type::<PyUserWarning>(), &text, 1)?;
+    }
     let pool = pool(threads)?;
     let rendered = detached(py, |cancel| {
         let run = || {

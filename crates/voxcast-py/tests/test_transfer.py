@@ -69,3 +69,18 @@ def test_opacity_forms():
     assert opacity_points([0, 0.5, 1]) == [(0.0, 0.0), (0.5, 0.5), (1.0, 1.0)]
     geom = [y for _, y in opacity_points("geom")]
     assert geom[0] == 0 and geom[-1] == pytest.approx(1) and all(a <= b for a, b in zip(geom, geom[1:]))
+
+
+def test_a_hounsfield_preset_on_data_that_is_not_hu_warns(volume):
+    """The CLI's warning, as a Python warning; ct-skin:relative fits the data and does not."""
+    with pytest.warns(UserWarning, match="preset=ct-skin is in Hounsfield units"):
+        voxcast.render(volume, preset="ct-skin", size=16)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        relative = voxcast.render(volume, tf=voxcast.TransferFunction.from_preset("ct-skin:relative"), size=32)
+        voxcast.render(volume, preset="mri", size=16)
+    assert relative[..., :3].std() > 0
+    with pytest.raises(ValueError, match="NAME:relative"):
+        voxcast.TransferFunction.from_preset("ct-skin:absolute")

@@ -155,9 +155,13 @@ class TransferFunction:
     @classmethod
     def from_preset(cls, name: str) -> "TransferFunction":
         """A preset (``voxcast.PRESETS``): CT presets in Hounsfield units, the others over the
-        volume's value range."""
-        if name not in _voxcast.PRESETS:
-            raise ValueError(f"unknown preset '{name}' (known: {', '.join(_voxcast.PRESETS)})")
+        volume's value range; ``NAME:relative`` spreads a CT preset's points over the data
+        range instead (docs/transfer-function.md)."""
+        base, _, placement = name.partition(":")
+        if base not in _voxcast.PRESETS or placement not in ("", "relative"):
+            raise ValueError(
+                f"unknown preset '{name}' (known: {', '.join(_voxcast.PRESETS)}, each also as NAME:relative)"
+            )
         tf = cls.__new__(cls)
         tf._json, tf._preset = None, name
         return tf
