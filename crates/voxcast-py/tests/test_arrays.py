@@ -140,6 +140,9 @@ def test_absurd_sizes_are_refused_without_allocating():
     huge = np.broadcast_to(np.uint8(1), (4096, 4096, 4096))  # 64 GiB, never allocated
     with pytest.raises(ValueError, match="over the limit"):
         voxcast.Volume(huge)
+    converted = np.broadcast_to(np.int64(1), (2048, 2048, 1024))  # 2³² voxels to convert
+    with pytest.raises(ValueError, match="over the limit"):
+        voxcast.Volume(converted)
     too_many = np.broadcast_to(np.float32(1), (1 << 14, 1 << 14, 1 << 13))
     with pytest.raises(ValueError):
         voxcast.Volume(too_many)

@@ -149,7 +149,7 @@ class Volume:
             a, copied = np.ascontiguousarray(a), True
             if not a.flags.aligned:
                 a = a.copy()
-        if a.dtype.name in CONVERTED_DTYPES and copy is False:
+        if a.dtype.name in CONVERTED_DTYPES:
             _check_copy(a, copy, f"{a.dtype} is converted to a native type")
         return a, copied
 
