@@ -213,7 +213,8 @@ def main():
         vtk_png = os.path.join(run_dir, f"{tag}-vtk.png")
         diff_png = os.path.join(run_dir, f"{tag}-diff8x.png")
 
-        scene = [nrrd, *view, "--ert", f"{VTK_ERT:.6f}"]
+        # VTK's caster samples an exact lattice: voxcast's orbit jitter (its default) off.
+        scene = [nrrd, *view, "--ert", f"{VTK_ERT:.6f}", "--jitter", "off"]
         vtk_scene = ["--volume", nrrd, "--expect", info_path, "--azimuth", args.azimuth,
                      "--elevation", args.elevation, "--size", args.size, "--step", args.step]
         if mode == "mip":

@@ -211,19 +211,20 @@ pub fn render(
     pin: Option<&Geometry>,
 ) -> Result<(Image, RenderStats, Scene)> {
     let geometry = file.geometry().clone();
-    let mut bricked = scene.clone();
+    let mut bricked = scene.clone().with_file_space(file.space());
     bricked.bricks = Some(true);
     // The ghosts follow from the settings and whether the TF has a gradient opacity, neither
     // of which depends on the values.
     let settings = bricked.settings_on(&geometry).map_err(cli)?;
     let any = ValueRange { min: 0.0, max: 1.0, mean: 0.5 };
-    let ghost = ghost_layers(&settings, &bricked.transfer_function(&any, None).map_err(cli)?);
+    let ghost = ghost_layers(&settings, &bricked.transfer_function(&any, None, None).map_err(cli)?);
     let (width, height) = bricked.image_size(&geometry).map_err(cli)?;
     let side = brick_side(scene.brick, ghost, file.voxel_type(), width * height, limit)?;
     bricked.brick = Some(side);
     let grid = BrickGrid::new(geometry.dims(), side)?;
     let summary = voxcast_io::bricks::summary(file, &grid, 0, cache_dir().as_deref())?;
-    let mut resolved = bricked.resolve_parts(&geometry, &summary.range(), None).map_err(cli)?;
+    let mut resolved =
+        bricked.resolve_parts(&geometry, &summary.range(), None, None).map_err(cli)?;
     crate::scene::warn_preset(scene, &summary.range());
     if let Some(finest) = pin {
         resolved.transfer = voxcast::render::lod::pinned_transfer(resolved.transfer, finest);

@@ -21,12 +21,14 @@ pub fn load(flags: &Scene, file: Option<&Path>) -> Result<Scene> {
     }
 }
 
-/// Opens the scene's input, printing the reader's warnings.
-pub fn open_volume(scene: &Scene) -> Result<Volume> {
+/// Opens the scene's input, printing the reader's warnings; the scene takes the file's
+/// patient space where it gives none ([`Scene::with_file_space`]).
+pub fn open_volume(scene: &mut Scene) -> Result<Volume> {
     let opened = scene.open_volume().map_err(cli)?;
     for warning in &opened.warnings {
         eprintln!("warning: {}: {warning}", scene.input.as_deref().unwrap_or_default());
     }
+    *scene = std::mem::take(scene).with_file_space(opened.space);
     Ok(opened.volume)
 }
 
@@ -61,6 +63,9 @@ fn flag_words(e: &SceneError) -> String {
         SceneError::PreIntegratedWith2d => {
             "--preintegrated applies to the 1D transfer function, not with --tf2d".into()
         }
+        SceneError::AutoNeedsValues => "--preset auto is derived from the volume's histogram, \
+            which a volume read brick by brick does not have; give another --preset or a --tf"
+            .into(),
         SceneError::Render(RenderError::Unsupported(u)) => unsupported(u),
         other => other.to_string(),
     }

@@ -54,5 +54,5 @@ pub use limits::Limits;
 pub use nifti::{write_nifti, write_nifti_in_space};
 pub use open::{open, open_volume, open_volume_with_limits};
 pub use opened::Opened;
-pub use orientation::{orientation_code, AnatomicalSpace};
+pub use orientation::{orientation_code, AnatomicalSpace, PatientSide};
 pub use raw::{Endian, RawOptions};

@@ -61,6 +61,80 @@ impl AnatomicalSpace {
     }
 }
 
+impl AnatomicalSpace {
+    /// The world unit vector pointing towards anatomical direction `letter` (R, L, A, P, S
+    /// or I); `None` for another letter.
+    pub fn towards(self, letter: char) -> Option<[f64; 3]> {
+        let letters = self.letters();
+        let (axis, sign) = match letters.iter().position(|&c| c == letter) {
+            Some(axis) => (axis, 1.0),
+            None => (letters.iter().position(|&c| c == opposite(letter))?, -1.0),
+        };
+        let mut v = [0.0; 3];
+        v[axis] = sign;
+        Some(v)
+    }
+}
+
+/// A side of the patient that a camera may look from, as 3D Slicer names its 3D views.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PatientSide {
+    /// In front of the patient, superior up.
+    Anterior,
+    /// Behind, superior up.
+    Posterior,
+    /// On the patient's left, superior up.
+    Left,
+    /// On the patient's right, superior up.
+    Right,
+    /// Above the head, anterior up.
+    Superior,
+    /// Below the feet, anterior up.
+    Inferior,
+}
+
+impl PatientSide {
+    /// Every side, in the order of [`PatientSide::NAMES`].
+    pub const ALL: [PatientSide; 6] = [
+        PatientSide::Anterior,
+        PatientSide::Posterior,
+        PatientSide::Left,
+        PatientSide::Right,
+        PatientSide::Superior,
+        PatientSide::Inferior,
+    ];
+    /// The names, as [`PatientSide::name`] writes them.
+    pub const NAMES: [&'static str; 6] =
+        ["anterior", "posterior", "left", "right", "superior", "inferior"];
+
+    /// The name (`anterior`, …).
+    pub fn name(self) -> &'static str {
+        Self::NAMES[Self::ALL.iter().position(|&s| s == self).unwrap_or(0)]
+    }
+
+    /// The side called `name`.
+    pub fn from_name(name: &str) -> Option<PatientSide> {
+        Self::NAMES.iter().position(|&n| n == name).map(|i| Self::ALL[i])
+    }
+
+    /// The camera looking from this side in `space`: the direction of projection (from
+    /// the side towards the centre) and the view-up (superior, or anterior for the views
+    /// from above and below), world unit vectors.
+    pub fn camera(self, space: AnatomicalSpace) -> ([f64; 3], [f64; 3]) {
+        let (from, up) = match self {
+            PatientSide::Anterior => ('A', 'S'),
+            PatientSide::Posterior => ('P', 'S'),
+            PatientSide::Left => ('L', 'S'),
+            PatientSide::Right => ('R', 'S'),
+            PatientSide::Superior => ('S', 'A'),
+            PatientSide::Inferior => ('I', 'A'),
+        };
+        let toward = |c| space.towards(c).expect("every space names all six directions");
+        let position = toward(from);
+        (position.map(|v| -v), toward(up))
+    }
+}
+
 /// The letter opposite an anatomical direction.
 fn opposite(c: char) -> char {
     match c {
@@ -104,6 +178,24 @@ mod tests {
     use super::*;
 
     const IDENTITY: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+    #[test]
+    fn sides_look_towards_the_centre_with_superior_up() {
+        use AnatomicalSpace::*;
+        // RAS: the anterior camera stands at +y and looks along −y, +z up.
+        assert_eq!(PatientSide::Anterior.camera(Ras), ([0.0, -1.0, 0.0], [0.0, 0.0, 1.0]));
+        // LPS: anterior is −y, so it looks along +y.
+        assert_eq!(PatientSide::Anterior.camera(Lps), ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]));
+        // The patient's left is +x in LPS and LAS, −x in RAS.
+        assert_eq!(PatientSide::Left.camera(Lps).0, [-1.0, 0.0, 0.0]);
+        assert_eq!(PatientSide::Left.camera(Ras).0, [1.0, 0.0, 0.0]);
+        // From above, anterior up; from below too.
+        assert_eq!(PatientSide::Superior.camera(Las), ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0]));
+        assert_eq!(PatientSide::Inferior.camera(Lps), ([0.0, 0.0, 1.0], [0.0, -1.0, 0.0]));
+        for side in PatientSide::ALL {
+            assert_eq!(PatientSide::from_name(side.name()), Some(side));
+        }
+    }
 
     #[test]
     fn identity_is_the_space_itself() {

@@ -22,6 +22,15 @@ pub enum SceneError {
         /// The mode asked for.
         given: ModeKind,
     },
+    /// The `auto` preset for a volume whose histogram is not known (one read brick by brick).
+    #[error("preset auto is derived from the volume's histogram, which a volume read brick by brick does not have; give another preset or a tf")]
+    AutoNeedsValues,
+    /// A side of the patient as the view of a volume whose patient space is not known.
+    #[error("view {} needs the volume's patient space, which its file does not give: set space (ras, las or lps)", side.name())]
+    SideNeedsSpace {
+        /// The side asked for.
+        side: voxcast_io::PatientSide,
+    },
     /// Shading coefficients without shading on.
     #[error("ambient, diffuse, specular and shininess need shading on")]
     NeedsShading,

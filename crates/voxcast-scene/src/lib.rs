@@ -25,7 +25,7 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use voxcast::camera::{AxisView, Projection};
+use voxcast::camera::Projection;
 use voxcast::composite::Background;
 use voxcast::render::{IsoSurface, ModeKind, Order, StrategyKind, Traversal};
 use voxcast::sample::Filter;
@@ -33,7 +33,7 @@ use voxcast::volume::VoxelType;
 use voxcast_io::Endian;
 
 pub use error::SceneError;
-pub use parse::{LevelChoice, Size};
+pub use parse::{LevelChoice, Size, Space, ViewName};
 pub use resolve::{Resolved, View, DEFAULT_SIZE};
 pub use version::SCENE_VERSION;
 
@@ -105,7 +105,7 @@ pub struct Scene {
     #[cfg_attr(feature = "clap", arg(long))]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ert: Option<f32>,
-    /// Offset each ray's first sample by a per-pixel fraction of the step (against wood-grain artefacts)
+    /// Offset each ray's first sample by a per-pixel fraction of the step (against wood-grain artefacts) [default: on for an orbit ray cast, off for --view, slices and other strategies]
     #[cfg_attr(feature = "clap", arg(long, num_args = 0..=1, default_missing_value = "true", value_parser = parse::on_off))]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub jitter: Option<bool>,
@@ -209,10 +209,14 @@ pub struct Scene {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shininess: Option<f32>,
 
-    /// Axis view x, y, z, -x, -y or -z (orthographic, array order, one pixel per voxel)
+    /// Axis view x, y, z, -x, -y or -z (orthographic, array order, one pixel per voxel), or a side of the patient: anterior, posterior, left, right (superior up), superior, inferior (anterior up), an orbit that --azimuth/--elevation/--roll turn from [default: anterior where the patient space is known]
     #[cfg_attr(feature = "clap", arg(long, allow_hyphen_values = true, help_heading = "Camera"))]
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub view: Option<AxisView>,
+    pub view: Option<ViewName>,
+    /// The patient space the world coordinates are in: ras, las or lps [default: the file's, where its format defines one (NIfTI, DICOM, NRRD, MetaImage)]
+    #[cfg_attr(feature = "clap", arg(long, help_heading = "Camera"))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub space: Option<Space>,
     /// Orbit: degrees about the view-up axis [default: 0]
     #[cfg_attr(feature = "clap", arg(long, allow_hyphen_values = true, help_heading = "Camera"))]
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -270,6 +274,15 @@ impl Scene {
         serde_json::from_value(merged).expect("two scenes merge into a scene")
     }
 
+    /// The scene with `space` (the patient space its file defines, if any) where it gives
+    /// none: what `view`'s sides and the anterior default orbit turn on.
+    pub fn with_file_space(mut self, space: Option<voxcast_io::AnatomicalSpace>) -> Scene {
+        if self.space.is_none() {
+            self.space = space.map(Space);
+        }
+        self
+    }
+
     /// The raw-layout options (and the input-selection ones: the 4D frame, the DICOM series).
     pub fn raw_options(&self) -> voxcast_io::RawOptions {
         voxcast_io::RawOptions {
@@ -320,6 +333,7 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use voxcast::camera::AxisView;
 
     #[test]
     fn flags_win_over_the_scene_file() {
@@ -335,7 +349,7 @@ mod tests {
         let s = Scene {
             input: Some("phantom:sphere:32".into()),
             size: Some(Size(64, 48)),
-            view: Some(AxisView::NegZ),
+            view: Some(ViewName::Axis(AxisView::NegZ)),
             dims: Some([1, 2, 3]),
             iso: vec!["3:#ff0000:0.5".parse().unwrap()],
             background: Some("#203040".parse().unwrap()),

@@ -151,3 +151,84 @@ mod tests {
         assert!(on_off("maybe").is_err());
     }
 }
+
+/// What `view` names: an axis of the voxel grid (`x`, `-z`, …: orthographic, one pixel per
+/// voxel) or a side of the patient (`anterior`, …: an orbit in the patient space).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum ViewName {
+    /// Along a voxel axis.
+    Axis(voxcast::camera::AxisView),
+    /// From a side of the patient.
+    Side(voxcast_io::PatientSide),
+}
+
+impl TryFrom<String> for ViewName {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        s.parse()
+    }
+}
+
+impl From<ViewName> for String {
+    fn from(v: ViewName) -> String {
+        v.to_string()
+    }
+}
+
+impl std::fmt::Display for ViewName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ViewName::Axis(a) => write!(f, "{a}"),
+            ViewName::Side(s) => f.write_str(s.name()),
+        }
+    }
+}
+
+impl std::str::FromStr for ViewName {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if let Some(side) = voxcast_io::PatientSide::from_name(s) {
+            return Ok(ViewName::Side(side));
+        }
+        s.parse().map(ViewName::Axis).map_err(|_| {
+            let axes = voxcast::camera::AxisView::NAMES.join(", ");
+            let sides = voxcast_io::PatientSide::NAMES.join(", ");
+            format!("unknown view '{s}' (expected an axis, {axes}, or a side, {sides})")
+        })
+    }
+}
+
+/// The patient space a volume's world coordinates are in, written `ras`, `las` or `lps`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub struct Space(pub voxcast_io::AnatomicalSpace);
+
+impl TryFrom<String> for Space {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        s.parse()
+    }
+}
+
+impl From<Space> for String {
+    fn from(s: Space) -> String {
+        s.to_string()
+    }
+}
+
+impl std::fmt::Display for Space {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0.name().to_ascii_lowercase())
+    }
+}
+
+impl std::str::FromStr for Space {
+    type Err = String;
+    /// `ras`, `las` or `lps` (any case), or NRRD's long names.
+    fn from_str(s: &str) -> Result<Self, String> {
+        voxcast_io::AnatomicalSpace::from_nrrd(s)
+            .map(Space)
+            .ok_or_else(|| format!("unknown space '{s}' (expected ras, las or lps)"))
+    }
+}

@@ -6,14 +6,16 @@ use std::sync::Arc;
 
 use glam::DVec3;
 use voxcast::camera::{AxisView, Camera, Orbit, Projection};
-use voxcast::classify::{preset, unit_mismatch, TransferFunction, TransferFunction2d};
+use voxcast::classify::{auto_transfer, preset, unit_mismatch, AUTO};
+use voxcast::classify::{TransferFunction, TransferFunction2d};
 use voxcast::render::{capability, Classification, Clip, Mode, ModeKind, Plane, RayCasting};
 use voxcast::render::{Bricking, RenderSettings, Strategy, StrategyKind};
 use voxcast::shade::BlinnPhong;
-use voxcast::volume::{Geometry, ValueRange, DEFAULT_BRICK};
+use voxcast::volume::{Geometry, ValueRange, ValueSummary, DEFAULT_BRICK};
 use voxcast::Volume;
 
-use crate::{Scene, SceneError, Size, SCENE_VERSION};
+use crate::{Scene, SceneError, Size, ViewName, SCENE_VERSION};
+use voxcast_io::PatientSide;
 
 /// The default orbit image size.
 pub const DEFAULT_SIZE: (usize, usize) = (512, 512);
@@ -69,15 +71,18 @@ impl Scene {
         volume: &Volume,
         inline_tf: Option<&str>,
     ) -> Result<Resolved, SceneError> {
-        self.resolve_parts(volume.geometry(), &volume.value_range(), inline_tf)
+        let summary = self.uses_auto(inline_tf.is_some()).then(|| volume.value_summary());
+        self.resolve_parts(volume.geometry(), &volume.value_range(), summary.as_deref(), inline_tf)
     }
 
-    /// [`Scene::resolve`] for a volume known by its grid and its values only (one read
-    /// brick by brick).
+    /// [`Scene::resolve`] for a volume known by its grid, its values' range and, where it
+    /// is known, the summary the default transfer function is derived from (a volume read
+    /// brick by brick has none: its default is the `grey` preset).
     pub fn resolve_parts(
         &self,
         geometry: &Geometry,
         range: &ValueRange,
+        summary: Option<&ValueSummary>,
         inline_tf: Option<&str>,
     ) -> Result<Resolved, SceneError> {
         let settings = self.settings_around(geometry.world_center())?;
@@ -85,8 +90,21 @@ impl Scene {
         let camera = self.camera(geometry)?;
         capability::check(settings.strategy.kind(), &settings, Some(&camera))
             .map_err(voxcast::render::RenderError::from)?;
-        let transfer = self.transfer_function(range, inline_tf)?;
+        let transfer = self.transfer_function(range, summary, inline_tf)?;
         Ok(Resolved { settings, camera, transfer })
+    }
+
+    /// Whether the transfer function is the `auto` one, derived from the volume's
+    /// [`ValueSummary`]: asked for by name, or DVR's default (no `tf`, no preset, no inline
+    /// text).
+    pub fn uses_auto(&self, inline_tf: bool) -> bool {
+        if inline_tf || self.tf.is_some() {
+            return false;
+        }
+        match self.preset.as_deref() {
+            Some(name) => name == AUTO,
+            None => self.mode_kind() == ModeKind::Dvr,
+        }
     }
 
     /// The settings, the slice plane (when no origin is given) through `centre`.
@@ -103,13 +121,22 @@ impl Scene {
             shading: self.shading()?,
             background: self.background.unwrap_or(d.background),
             clip: Clip::from_lists(self.crop, &self.clip_plane),
-            jitter: self.jitter.unwrap_or(false),
+            jitter: self.jitter.unwrap_or_else(|| self.jitters_by_default(mode_kind)),
             strategy: self.strategy()?,
         };
         settings.validate()?;
         capability::check(settings.strategy.kind(), &settings, None)
             .map_err(voxcast::render::RenderError::from)?;
         Ok(settings)
+    }
+
+    /// Jitter's default: on for an orbit ray cast (its first samples offset per pixel, so
+    /// that the sample lattice's wood-grain rings do not show), off for an axis view (exact
+    /// sample positions, one pixel per voxel), a slice and the other strategies. A side of
+    /// the patient is an orbit: jittered.
+    fn jitters_by_default(&self, mode: ModeKind) -> bool {
+        let ray_cast = self.strategy.is_none_or(|s| s == StrategyKind::RayCast);
+        !matches!(self.view, Some(ViewName::Axis(_))) && ray_cast && mode != ModeKind::Slice
     }
 
     /// Refuses the keys of another mode.
@@ -221,11 +248,14 @@ impl Scene {
     }
 
     /// The transfer function: `inline` text, else the `tf` file, else the preset, else the
-    /// mode's default (an opaque grey ramp over the data range for every mode but DVR, the
-    /// `grey` preset for DVR).
+    /// mode's default: an opaque grey ramp over the data range for every mode but DVR, and
+    /// for DVR the `auto` one derived from `summary` ([`voxcast::classify::auto`]), or the
+    /// `grey` preset where the summary is not known. `--preset auto` without a summary is an
+    /// error.
     pub fn transfer_function(
         &self,
         range: &ValueRange,
+        summary: Option<&ValueSummary>,
         inline: Option<&str>,
     ) -> Result<TransferFunction, SceneError> {
         let parse = |text: &str, path: Option<&std::path::Path>| {
@@ -249,12 +279,15 @@ impl Scene {
             preset(name, range)
                 .map_err(|source| SceneError::TransferFunction { path: None, source })
         };
-        match &self.preset {
-            Some(name) => preset(name),
-            None if self.mode_kind().uses_raw_opacity() => {
+        match (self.preset.as_deref(), summary) {
+            (Some(AUTO), Some(summary)) => Ok(auto_transfer(summary)),
+            (Some(AUTO), None) => Err(SceneError::AutoNeedsValues),
+            (Some(name), _) => preset(name),
+            (None, _) if self.mode_kind().uses_raw_opacity() => {
                 Ok(TransferFunction::grey_ramp(range.min, range.max))
             }
-            None => preset("grey"),
+            (None, Some(summary)) => Ok(auto_transfer(summary)),
+            (None, None) => preset("grey"),
         }
     }
 
@@ -272,26 +305,48 @@ impl Scene {
         ))
     }
 
-    /// The camera placement: an axis view takes none of the orbit keys.
+    /// The camera placement: an axis view takes none of the orbit keys; a side of the
+    /// patient (`anterior`, …, the default where the scene's `space` is known) is the orbit
+    /// whose azimuth, elevation and roll turn the camera from that side, superior up (anterior
+    /// up from above and below), as 3D Slicer's views stand; otherwise the angles turn it
+    /// from VTK's start (on +z looking down −z, +y up).
     pub fn view(&self) -> Result<View, SceneError> {
-        if let Some(axis) = self.view {
-            let orbit_keys = [
-                ("azimuth", self.azimuth.is_some()),
-                ("elevation", self.elevation.is_some()),
-                ("roll", self.roll.is_some()),
-                ("zoom", self.zoom.is_some()),
-                ("fov", self.fov.is_some()),
-                ("pan", self.pan.is_some()),
-                ("dolly", self.dolly.is_some()),
-                ("projection perspective", self.projection == Some(Projection::Perspective)),
-            ];
-            if let Some((key, _)) = orbit_keys.into_iter().find(|(_, set)| *set) {
-                return Err(SceneError::AxisView { key });
+        let side = match self.view {
+            Some(ViewName::Axis(axis)) => {
+                let orbit_keys = [
+                    ("azimuth", self.azimuth.is_some()),
+                    ("elevation", self.elevation.is_some()),
+                    ("roll", self.roll.is_some()),
+                    ("zoom", self.zoom.is_some()),
+                    ("fov", self.fov.is_some()),
+                    ("pan", self.pan.is_some()),
+                    ("dolly", self.dolly.is_some()),
+                    ("projection perspective", self.projection == Some(Projection::Perspective)),
+                ];
+                if let Some((key, _)) = orbit_keys.into_iter().find(|(_, set)| *set) {
+                    return Err(SceneError::AxisView { key });
+                }
+                return Ok(View::Axis(axis));
             }
-            return Ok(View::Axis(axis));
-        }
+            Some(ViewName::Side(side)) => Some(side),
+            None => self.space.map(|_| PatientSide::Anterior),
+        };
+        let orbit = self.orbit_keys();
+        Ok(View::Orbit(match side {
+            None => orbit,
+            Some(side) => {
+                let space = self.space.ok_or(SceneError::SideNeedsSpace { side })?;
+                let (forward, up) = side.camera(space.0);
+                orbit.from_start(DVec3::from_array(forward), DVec3::from_array(up))
+            }
+        }))
+    }
+
+    /// The orbit keys with their defaults, the angles as given (relative to the side of
+    /// the patient, if any).
+    fn orbit_keys(&self) -> Orbit {
         let d = Orbit::default();
-        Ok(View::Orbit(Orbit {
+        Orbit {
             azimuth: self.azimuth.unwrap_or(d.azimuth),
             elevation: self.elevation.unwrap_or(d.elevation),
             roll: self.roll.unwrap_or(d.roll),
@@ -300,7 +355,7 @@ impl Scene {
             projection: self.projection.unwrap_or(d.projection),
             pan: self.pan.unwrap_or(d.pan),
             dolly: self.dolly.unwrap_or(d.dolly),
-        }))
+        }
     }
 
     /// The image size on `geometry`: the given one, else an axis view's one pixel per voxel,
@@ -328,12 +383,18 @@ impl Scene {
     /// The scene with every default made explicit for `volume` seen by `camera` (what
     /// `--save-scene` and the viewer's export write): the same image whatever the defaults
     /// become. The input keys and `tf` are kept as given.
+    /// The default transfer function is written as its name, `auto` (derived from the
+    /// volume's values) for DVR.
     pub fn explicit(&self, volume: &Volume, camera: &Camera) -> Result<Scene, SceneError> {
-        self.explicit_parts(volume.geometry(), &volume.value_range(), camera)
+        let mut out = self.explicit_parts(volume.geometry(), &volume.value_range(), camera)?;
+        if self.uses_auto(false) {
+            out.preset = Some(AUTO.into());
+        }
+        Ok(out)
     }
 
     /// [`Scene::explicit`] for a volume known by its grid and its values only (one read
-    /// brick by brick).
+    /// brick by brick): DVR's default transfer function is then `grey`, and written so.
     pub fn explicit_parts(
         &self,
         geometry: &Geometry,
@@ -343,6 +404,9 @@ impl Scene {
         let s = self.settings_on(geometry)?;
         s.validate_against(geometry, range)?;
         let mut out = self.clone();
+        if self.uses_auto(false) && self.preset.is_none() {
+            out.preset = Some("grey".into());
+        }
         out.version = Some(SCENE_VERSION);
         out.mode = Some(s.mode.kind());
         match &s.mode {
@@ -371,7 +435,11 @@ impl Scene {
             (out.specular, out.shininess) = (Some(sh.specular), Some(sh.shininess));
         }
         out.size = Some(Size(camera.width(), camera.height()));
-        if let View::Orbit(o) = self.view()? {
+        if let View::Orbit(_) = self.view()? {
+            if self.view.is_none() && self.space.is_some() {
+                out.view = Some(ViewName::Side(PatientSide::Anterior));
+            }
+            let o = self.orbit_keys();
             (out.azimuth, out.elevation, out.roll) =
                 (Some(o.azimuth), Some(o.elevation), Some(o.roll));
             (out.zoom, out.fov, out.pan) = (Some(o.zoom), Some(o.fov), Some(o.pan));
@@ -443,7 +511,7 @@ mod tests {
         let ct = ValueRange { min: -1024.0, max: 2000.0, mean: -500.0 };
         assert_eq!(scene(r#"{"preset": "ct-bone"}"#).preset_warning(&ct), None);
         // The relative form resolves: its span is the data range.
-        let tf = scene(r#"{"preset": "ct-skin:relative"}"#).transfer_function(&unit, None);
+        let tf = scene(r#"{"preset": "ct-skin:relative"}"#).transfer_function(&unit, None, None);
         assert_eq!(tf.unwrap().value_span(), (0.0, 1.0));
     }
 

@@ -29,7 +29,7 @@ use axum::{Json, Router};
 use serde::Deserialize;
 use serde_json::{json, Value};
 
-use voxcast::classify::{preset, TransferFunction, PRESET_NAMES};
+use voxcast::classify::{auto_transfer, preset, TransferFunction, AUTO, PRESET_NAMES};
 use voxcast::render::ModeKind;
 use voxcast_scene::{Resolved, Scene, DEFAULT_SIZE};
 
@@ -156,7 +156,7 @@ async fn info(
         "world_bounds": { "lo": lo.to_array(), "hi": hi.to_array() },
         "world_center": g.world_center().to_array(),
         "mode_options": mode_options(&range),
-        "presets": PRESET_NAMES.iter().chain([&GREY_RAMP]).collect::<Vec<_>>(),
+        "presets": preset_names(),
         "formats": ["jpeg", "png"],
         "max_side": s.limits.max_side,
         "data_dir": s.volumes.has_data_dir(),
@@ -201,6 +201,8 @@ async fn preset_tf(
     let range = entry.range;
     let tf = if q.name == GREY_RAMP {
         TransferFunction::grey_ramp(range.min, range.max)
+    } else if q.name == AUTO {
+        auto_transfer(&entry.summary)
     } else {
         preset(&q.name, &range).map_err(|e| ApiError::bad_request(e.to_string()))?
     };
@@ -215,8 +217,14 @@ async fn normalize_tf(
     let Query(q) = q.map_err(query_rejection)?;
     let entry = s.volumes.get(q.volume.as_deref()).await?;
     let range = entry.range;
-    let tf = Scene::default().transfer_function(&range, Some(&body)).map_err(bad)?;
+    let tf = Scene::default().transfer_function(&range, None, Some(&body)).map_err(bad)?;
     Ok(json_text(tf.to_json_string()))
+}
+
+/// The names `/api/preset` takes: `auto` (DVR's default), the library's presets, and the
+/// other modes' grey ramp.
+fn preset_names() -> Vec<&'static str> {
+    [AUTO].into_iter().chain(PRESET_NAMES.iter().copied()).chain([GREY_RAMP]).collect()
 }
 
 fn json_text(text: String) -> Response {
@@ -246,7 +254,8 @@ async fn prepare(s: &AppState, req: &FrameRequest) -> Result<Prepared, ApiError>
     }
     let entry = s.volumes.get(req.volume.as_deref()).await?;
     let finest = entry.levels.finest();
-    let mut scene = req.scene.clone();
+    let space = entry.scene_input.space.map(|s| s.0);
+    let mut scene = req.scene.clone().with_file_space(space);
     if let Some(placement) = &req.slice {
         if scene.mode_kind() != ModeKind::Slice {
             return Err(ApiError::bad_request("slice applies to mode slice"));
@@ -262,7 +271,9 @@ async fn prepare(s: &AppState, req: &FrameRequest) -> Result<Prepared, ApiError>
     let size = scene.image_size(finest).map_err(bad)?;
     s.limits.check_size(size.0, size.1)?;
     let tf_text = req.tf.as_ref().map(Value::to_string);
-    let frame = scene.resolve_parts(finest, &entry.range, tf_text.as_deref()).map_err(bad)?;
+    let frame = scene
+        .resolve_parts(finest, &entry.range, Some(&entry.summary), tf_text.as_deref())
+        .map_err(bad)?;
     Ok(Prepared { entry, scene, frame })
 }
 

@@ -220,7 +220,7 @@ pub fn export(
     (out.endian, out.header_bytes) = (input.endian, input.header_bytes);
     (out.frame, out.series) = (input.frame, input.series.clone());
     out.channel = input.channel;
-    out.tf = Some(tf_file.into());
+    (out.tf, out.preset) = (Some(tf_file.into()), None);
     Ok(out)
 }
 

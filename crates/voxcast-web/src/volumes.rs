@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use voxcast::phantom::PhantomSpec;
-use voxcast::volume::{Histogram, ValueRange};
+use voxcast::volume::{Histogram, ValueRange, ValueSummary};
 use voxcast_io::open::PHANTOM_PREFIX;
 use voxcast_io::zarr::is_zarr;
-use voxcast_io::{open_volume_with_limits, Endian, RawOptions};
+use voxcast_io::{Endian, RawOptions};
 
 use crate::levels::Levels;
 use crate::limits::{canonical_data_dir, resolve_in};
@@ -42,6 +42,9 @@ pub struct VolumeEntry {
     /// That level's value range: the range the page's controls and the presets span (a
     /// coarser level's range lies inside a finer one's, since its voxels are block means).
     pub range: ValueRange,
+    /// That level's [`ValueSummary`]: what DVR's default transfer function, `auto`, is
+    /// derived from.
+    pub summary: Arc<ValueSummary>,
     /// The `input` and raw-layout fields that make `voxcast render` open the same volume.
     pub scene_input: Scene,
 }
@@ -207,11 +210,11 @@ fn load(
     limits: &voxcast_io::Limits,
 ) -> Result<VolumeEntry, String> {
     let store = !input.starts_with(PHANTOM_PREFIX) && is_zarr(Path::new(input));
-    let levels = if store {
-        Levels::zarr(Path::new(input), raw.channel, raw.frame, limits.max_bytes)?
+    let (levels, space) = if store {
+        (Levels::zarr(Path::new(input), raw.channel, raw.frame, limits.max_bytes)?, None)
     } else {
-        let volume = open_volume_with_limits(input, raw, limits).map_err(|e| e.to_string())?;
-        Levels::in_memory(volume)
+        let opened = voxcast_io::open::open(input, raw, limits).map_err(|e| e.to_string())?;
+        (Levels::in_memory(opened.volume), opened.space)
     };
     let histogram_level = if store { levels.count() - 1 } else { 0 };
     let first = levels
@@ -219,8 +222,9 @@ fn load(
         .ok_or_else(|| format!("{input}: level {histogram_level} was not read"))?;
     let histogram = first.histogram(HISTOGRAM_BINS);
     let range = first.value_range();
+    let summary = first.value_summary();
     let title = if name.is_empty() { input.to_string() } else { name.clone() };
-    let scene_input = scene_input(input, raw);
+    let scene_input = scene_input(input, raw).with_file_space(space);
     Ok(VolumeEntry {
         name,
         title,
@@ -228,6 +232,7 @@ fn load(
         histogram,
         histogram_level,
         range,
+        summary,
         scene_input,
     })
 }

@@ -19,7 +19,8 @@ const DEFAULTS = {
   volume: '', mode: 'dvr', step: 0.5, shading: false, background: 'black',
   projection: 'orthographic', size: 512, reduce: 4, coarse: true, flatDrag: true, coarseLevel: true,
   format: 'jpeg', quality: 85,
-  azimuth: 0, elevation: 0, roll: 0, zoom: 1, pan: [0, 0], jitter: false, modeOptions: {},
+  // An oblique first view, jittered (no wood-grain rings), as the CLI's orbits are.
+  azimuth: 30, elevation: 20, roll: 0, zoom: 1, pan: [0, 0], jitter: true, modeOptions: {},
 };
 const MAX_PAN = 100;
 
@@ -224,7 +225,8 @@ function bindCamera() {
     requestFrame(true);
   }, { passive: false });
   canvas.addEventListener('dblclick', () => {
-    Object.assign(state, { azimuth: 0, elevation: 0, roll: 0, zoom: 1, pan: [0, 0] });
+    const { azimuth, elevation, roll, zoom } = DEFAULTS;
+    Object.assign(state, { azimuth, elevation, roll, zoom, pan: [0, 0] });
     requestFrame(false);
   });
 }
@@ -327,11 +329,12 @@ function buildModeOptions() {
   }));
 }
 
-// Dvr and the other modes keep their own transfer functions (an opaque grey ramp by
-// default for the others, as in the CLI; iso colours its surfaces itself).
+// Dvr and the other modes keep their own transfer functions: by default, as in the CLI,
+// dvr's `auto` (derived from the volume's histogram) and an opaque grey ramp for the others
+// (iso colours its surfaces itself).
 const tfByKind = { dvr: null, raw: null };
 const tfKind = mode => (rawOpacity(mode) ? 'raw' : 'dvr');
-const defaultPreset = mode => (rawOpacity(mode) ? 'grey-ramp' : 'grey');
+const defaultPreset = mode => (rawOpacity(mode) ? 'grey-ramp' : 'auto');
 
 async function switchMode(mode) {
   const before = tfKind(state.mode);

@@ -497,6 +497,44 @@ impl Camera {
     }
 }
 
+impl Orbit {
+    /// The direction of projection and the view-up (world, unit) of this orbit.
+    pub fn basis(&self) -> (DVec3, DVec3) {
+        orbit_basis(self)
+    }
+
+    /// This orbit's azimuth, elevation and roll turning the camera from the start frame
+    /// `forward`, `up` (unit, perpendicular) instead of VTK's (−z, +y), given back as the
+    /// orbit with world angles that gives that camera (the other fields unchanged): how an
+    /// anatomical view (camera in front of the patient, superior up) is orbited from.
+    pub fn from_start(self, forward: DVec3, up: DVec3) -> Orbit {
+        use glam::DMat3;
+        let start = DMat3::from_cols(forward.cross(up), up, -forward);
+        let (f, u) = orbit_basis(&self);
+        let (f, u) = ((start * f).normalize(), (start * u).normalize());
+        let elevation = (-f.y).clamp(-1.0, 1.0).asin();
+        let horizontal = DVec3::new(f.x, 0.0, f.z);
+        let azimuth = if horizontal.length() > 1e-9 { (-f.x).atan2(-f.z) } else { 0.0 };
+        let level = DVec3::new(-azimuth.sin(), 0.0, -azimuth.cos());
+        let carried = elevation.cos() * DVec3::Y + elevation.sin() * level;
+        let roll = carried.cross(u).dot(f).atan2(carried.dot(u));
+        let degrees = |a: f64| {
+            let d = a.to_degrees();
+            if d.abs() < 1e-9 {
+                0.0
+            } else {
+                d
+            }
+        };
+        Orbit {
+            azimuth: degrees(azimuth),
+            elevation: degrees(elevation),
+            roll: degrees(roll),
+            ..self
+        }
+    }
+}
+
 /// Direction of projection and view-up after azimuth, elevation and roll (VTK's order:
 /// `Azimuth`, then `Elevation` with the view-up carried along, then `Roll`).
 fn orbit_basis(orbit: &Orbit) -> (DVec3, DVec3) {
@@ -516,6 +554,36 @@ fn orbit_basis(orbit: &Orbit) -> (DVec3, DVec3) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_orbit_from_a_start_frame_turns_the_camera_from_there() {
+        let close = |a: DVec3, b: DVec3| (a - b).length() < 1e-9;
+        // From VTK's own start, nothing changes.
+        for (az, el, roll) in [(0.0, 0.0, 0.0), (30.0, 20.0, 0.0), (-120.0, 75.0, 40.0)] {
+            let o = Orbit { azimuth: az, elevation: el, roll, ..Orbit::default() };
+            let back = o.from_start(DVec3::NEG_Z, DVec3::Y);
+            let (f, u) = o.basis();
+            let (g, v) = back.basis();
+            assert!(close(f, g) && close(u, v), "{o:?} → {back:?}");
+        }
+        // Every axis-aligned start, orbited or not: the camera is the start frame turned by
+        // the orbit's angles in the camera's own axes.
+        let axes = [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z];
+        for forward in axes {
+            for up in axes.iter().copied().filter(|u| u.dot(forward) == 0.0) {
+                let start = glam::DMat3::from_cols(forward.cross(up), up, -forward);
+                for (az, el, roll) in [(0.0, 0.0, 0.0), (30.0, 20.0, 10.0), (0.0, 90.0, 0.0)] {
+                    let o = Orbit { azimuth: az, elevation: el, roll, ..Orbit::default() };
+                    let (f, u) = o.basis();
+                    let (g, v) = o.from_start(forward, up).basis();
+                    assert!(
+                        close(start * f, g) && close(start * u, v),
+                        "start {forward} {up}, {o:?}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn parallel_footprint_gives_back_the_pixels_of_points_on_their_rays() {

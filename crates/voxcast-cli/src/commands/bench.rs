@@ -47,8 +47,8 @@ impl BenchCommand {
         let scene = load(&self.scene, self.scene_file.as_deref())?;
         let pyramid = crate::levels::open(&scene)?;
         let pin = crate::levels::pinned_to(&scene, pyramid.as_ref());
-        let scene = crate::levels::resolve(&scene, pyramid.as_ref())?;
-        let volume = open_volume(&scene)?;
+        let mut scene = crate::levels::resolve(&scene, pyramid.as_ref())?;
+        let volume = open_volume(&mut scene)?;
         let mut frame = scene.resolve(&volume, None).map_err(cli)?;
         crate::scene::warn_preset(&scene, &volume.value_range());
         if let Some(finest) = &pin {

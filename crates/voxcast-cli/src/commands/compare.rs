@@ -8,10 +8,11 @@ use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
 
+use voxcast::camera::Orbit;
 use voxcast::render::{IsoSurface, ModeKind, StrategyKind};
 use voxcast::Image;
 use voxcast_io::png::{write_png, BitDepth};
-use voxcast_scene::{Scene, Size};
+use voxcast_scene::{Scene, Size, View};
 
 use super::with_threads;
 use crate::label::{draw_label, LABEL_HEIGHT};
@@ -58,7 +59,7 @@ impl CompareCommand {
         }
         let mut base = load(&self.scene, self.scene_file.as_deref())?;
         base.mode = None;
-        let volume = open_volume(&base)?;
+        let volume = open_volume(&mut base)?;
         let range = volume.value_range();
         crate::scene::warn_preset(&base, &range);
         let middle = (range.min + 0.5 * range.width()) as f32;
@@ -92,7 +93,7 @@ impl CompareCommand {
         if base.strategy.is_some() {
             anyhow::bail!("--strategies renders every strategy; leave out --strategy");
         }
-        let volume = open_volume(&base)?;
+        let volume = open_volume(&mut base)?;
         crate::scene::warn_preset(&base, &volume.value_range());
         if base.size.is_none() && base.view.is_none() {
             base.size = Some(Size(256, 256));
@@ -216,18 +217,19 @@ fn panel_scene(base: &Scene, mode: ModeKind, middle: f32) -> Scene {
     s
 }
 
-/// The direction the orbit camera looks along (world), as VTK's camera turns it.
+/// The direction the camera looks along (world): an axis view's axis, or the orbit's
+/// direction of projection (from a side of the patient where the scene names one).
 fn view_direction(s: &Scene) -> [f64; 3] {
-    if let Some(view) = s.view {
-        let (axis, reverse) = view.axis();
-        let mut d = [0.0; 3];
-        d[axis] = if reverse { -1.0 } else { 1.0 };
-        return d;
+    match s.view() {
+        Ok(View::Axis(view)) => {
+            let (axis, reverse) = view.axis();
+            let mut d = [0.0; 3];
+            d[axis] = if reverse { -1.0 } else { 1.0 };
+            d
+        }
+        Ok(View::Orbit(orbit)) => orbit.basis().0.to_array(),
+        Err(_) => Orbit::default().basis().0.to_array(),
     }
-    let (a, e) = (s.azimuth.unwrap_or(0.0).to_radians(), s.elevation.unwrap_or(0.0).to_radians());
-    // Camera position direction from the focal point: azimuth about +y, then elevation.
-    let position = [a.sin() * e.cos(), e.sin(), a.cos() * e.cos()];
-    position.map(|c| -c)
 }
 
 /// Lays the labelled panels out in rows of [`COLUMNS`].

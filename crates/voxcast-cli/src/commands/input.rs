@@ -66,6 +66,6 @@ impl VolumeInput {
 
     /// Opens the volume, as `render` does.
     pub fn open(&self) -> Result<Volume> {
-        open_volume(&self.scene())
+        open_volume(&mut self.scene())
     }
 }

@@ -76,8 +76,8 @@ impl RenderCommand {
             let alpha = scene.background == Some(Background::Transparent);
             return self.write(&image, alpha, &explicit);
         }
-        let volume = crate::large::open_in_memory(&scene, limit)?.volume;
-        self.render_in_memory(scene, &volume, None)
+        let opened = crate::large::open_in_memory(&scene, limit)?;
+        self.render_in_memory(scene.with_file_space(opened.space), &opened.volume, None)
     }
 
     /// Renders `volume`, read whole, as `scene` asks (the unit distance pinned to `pin`'s voxel

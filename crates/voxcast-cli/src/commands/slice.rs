@@ -77,7 +77,10 @@ impl SliceCommand {
         let image = if self.tf.is_some() || self.preset.is_some() {
             let scene =
                 Scene { tf: self.tf.clone(), preset: self.preset.clone(), ..Scene::default() };
-            let tf = scene.transfer_function(&volume.value_range(), None).map_err(cli)?;
+            let summary = scene.uses_auto(false).then(|| volume.value_summary());
+            let tf = scene
+                .transfer_function(&volume.value_range(), summary.as_deref(), None)
+                .map_err(cli)?;
             slice.classify(&tf, background)
         } else {
             let r = volume.value_range();

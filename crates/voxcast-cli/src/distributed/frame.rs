@@ -75,7 +75,8 @@ pub fn prepare(
         scene.bricks = Some(true);
         let settings = scene.settings_on(&geometry).map_err(cli)?;
         let any = ValueRange { min: 0.0, max: 1.0, mean: 0.5 };
-        let ghost = ghost_layers(&settings, &scene.transfer_function(&any, None).map_err(cli)?);
+        let ghost =
+            ghost_layers(&settings, &scene.transfer_function(&any, None, None).map_err(cli)?);
         let tree = KdTree::new(geometry.dims(), size)?;
         let part = tree.part(rank);
         let held = part.held(ghost, geometry.dims());
@@ -99,7 +100,8 @@ pub fn prepare(
     } else {
         ValueRange { min: 0.0, max: 0.0, mean: 0.0 }
     };
-    let resolved = scene.resolve_parts(&geometry, &range, None).map_err(|e| cli(e).to_string());
+    let resolved =
+        scene.resolve_parts(&geometry, &range, None, None).map_err(|e| cli(e).to_string());
     let resolved = agree(world, resolved)?;
     Ok(Prepared { geometry, input, tree, part, voxels, bytes_read, range, resolved, scene })
 }

@@ -85,8 +85,15 @@ class RenderOptions(TypedDict, total=False):
     specular: Number
     #: Specular exponent [default: 10].
     shininess: Number
-    #: An axis view: x, y, z, -x, -y or -z (orthographic, one pixel per voxel).
-    view: Literal["x", "y", "z", "-x", "-y", "-z"]
+    #: An axis view: x, y, z, -x, -y or -z (orthographic, one pixel per voxel); or a side
+    #: of the patient (an orbit that azimuth/elevation/roll turn from; needs the space).
+    view: Literal[
+        "x", "y", "z", "-x", "-y", "-z",
+        "anterior", "posterior", "left", "right", "superior", "inferior",
+    ]
+    #: The patient space of the world coordinates, "ras", "las" or "lps" [default: the
+    #: volume's, where it has one].
+    space: str
     #: Degrees about the view-up axis [default: 0].
     azimuth: Number
     #: Degrees about the camera's right axis [default: 0].

@@ -154,6 +154,7 @@ _KEYS: Dict[str, Any] = {
     "specular": ("specular", float),
     "shininess": ("shininess", float),
     "view": ("view", str),
+    "space": ("space", str),
     "azimuth": ("azimuth", float),
     "elevation": ("elevation", float),
     "roll": ("roll", float),
@@ -232,7 +233,11 @@ class Renderer:
 
     def render(self, **options: Unpack[RenderOptions]) -> Image:
         """One frame (keywords as :func:`render`'s, over this renderer's)."""
-        scene, inline, threads, as_float = _scene({**self.options, **options})
+        merged = {**self.options, **options}
+        if merged.get("space") is None and self.volume.space is not None:
+            # The volume's patient space: the sides of view= and the anterior first orbit.
+            merged["space"] = self.volume.space
+        scene, inline, threads, as_float = _scene(merged)
         array, transparent = _voxcast.render(self.volume._native, scene, inline, threads, as_float)
         return Image(array, transparent)
 
@@ -282,12 +287,15 @@ def render(volume: Union[Volume, Any], **options: Unpack[RenderOptions]) -> Imag
     ``lmip_threshold``), ``"iso"`` (``iso=value`` or a list of values, "V:#rrggbb:A" or
     (value, (r, g, b), alpha)), ``"slice"`` (``slice_origin``, ``slice_normal``).
     Transfer function: ``tf`` (a :class:`TransferFunction`, a dict of voxcast JSON, or a
-    voxcast/ParaView JSON file), ``preset`` (``voxcast.PRESETS``), or ``cmap`` (a colormap
-    name) with ``opacity`` (``"linear"``, ``"geom"``, ``"sigmoid"``, a number or a list).
-    Camera: ``azimuth``, ``elevation``, ``roll`` (degrees), ``zoom``, ``pan``, ``dolly``,
-    ``projection`` ("orthographic" or "perspective"), ``fov``, or ``view`` ("x", "-z", …:
-    an axis view); ``size=(width, height)`` (default 512x512). Sampling: ``step`` (voxels
-    of the smallest spacing, default 0.5), ``jitter``, ``filter`` ("trilinear",
+    voxcast/ParaView JSON file), ``preset`` (``voxcast.PRESETS``, or ``"auto"``), or ``cmap``
+    (a colormap name) with ``opacity`` (``"linear"``, ``"geom"``, ``"sigmoid"``, a number or
+    a list); with none of them DVR uses ``"auto"``, derived from the volume's histogram
+    (docs/transfer-function.md). Camera: ``azimuth``, ``elevation``, ``roll`` (degrees),
+    ``zoom``, ``pan``, ``dolly``, ``projection`` ("orthographic" or "perspective"), ``fov``,
+    or ``view`` ("x", "-z", …: an axis view; "anterior", …, "inferior": a side of the
+    patient, where the volume's ``space`` or ``space=`` is known — such data starts from
+    anterior); ``size=(width, height)`` (default 512x512). Sampling: ``step`` (voxels
+    of the smallest spacing, default 0.5), ``jitter`` (default on for orbit views), ``filter`` ("trilinear",
     "nearest"), ``order``, ``ert``, ``strategy``, ``traversal``, ``empty_space_skipping``,
     ``adaptive_step``, ``ray_packets``, ``bricks``, ``brick``, ``preintegrated``,
     ``tf2d``. Shading: ``shading=True`` with ``ambient``, ``diffuse``, ``specular``,

@@ -13,6 +13,8 @@
 //!   ours. docs/transfer-function.md describes both with examples.
 //! - [`preset`]: named transfer functions ([`PRESET_NAMES`]); [`TransferFunction::grey_ramp`]
 //!   is the projections' default.
+//! - [`auto_transfer`]: the default of direct volume rendering, derived from the volume's
+//!   histogram and its faces' values ([`auto`]).
 //! - [`lut`]: the transfer function baked into a table for the inner loop.
 //!
 //! Our format in brief (every key but `color` and `opacity` optional):
@@ -32,6 +34,7 @@
 //! `[value, alpha]`, `gradient_opacity` points `[gradient magnitude, factor]` with the
 //! magnitude in data units per world unit. Unknown keys are errors.
 
+pub mod auto;
 pub mod lut;
 pub mod preintegrated;
 pub mod tf2d;
@@ -44,6 +47,7 @@ pub mod paraview;
 mod presets;
 mod transfer;
 
+pub use auto::{auto_transfer, AUTO, AUTO_OPACITY};
 pub use error::{PointList, TfError};
 pub use gradient_opacity::GradientOpacity;
 pub use presets::{preset, unit_mismatch, PRESET_NAMES, RELATIVE_SUFFIX};

@@ -6,6 +6,7 @@ mod geometry;
 mod macrocells;
 mod stats;
 mod storage;
+mod summary;
 mod voxel;
 
 pub use bricks::{Brick, BrickError, BrickGrid, DEFAULT_BRICK};
@@ -14,6 +15,7 @@ pub use geometry::{validate_dims, Geometry, MAX_VOXELS};
 pub use macrocells::{FineCells, Macrocells, FINE_CELL, FINE_MARGINS, MACROCELL, SUPERBLOCK};
 pub use stats::{Histogram, Span, ValueRange};
 pub use storage::{VoxelBuffer, Voxels};
+pub use summary::{ValueSummary, SUMMARY_BINS};
 pub use voxel::{Voxel, VoxelType};
 
 use std::sync::{Arc, OnceLock};
@@ -144,6 +146,7 @@ struct Derived {
     macrocells: OnceLock<Arc<Macrocells>>,
     fine_cells: OnceLock<Arc<FineCells>>,
     max_gradient: OnceLock<f64>,
+    summary: OnceLock<Arc<ValueSummary>>,
 }
 
 impl PartialEq for Derived {
@@ -208,6 +211,18 @@ impl Volume {
     /// Voxel (i, j, k) as `f32`.
     pub fn value(&self, i: usize, j: usize, k: usize) -> f32 {
         self.data.value_f32(self.geometry.index(i, j, k))
+    }
+
+    /// The histograms of all values and of the border voxels ([`ValueSummary`]), built on
+    /// first use and kept: what the default transfer function is derived from.
+    pub fn value_summary(&self) -> Arc<ValueSummary> {
+        self.derived
+            .summary
+            .get_or_init(|| {
+                let dims = self.geometry.dims();
+                Arc::new(with_voxels!(&self.data, v => ValueSummary::of(v, dims, self.range)))
+            })
+            .clone()
     }
 
     /// The min/max macrocell grid, built on first use and kept.
