@@ -18,6 +18,7 @@ use pyo3::prelude::*;
 fn _voxcast(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<volume::NativeVolume>()?;
     m.add_function(wrap_pyfunction!(render::render, m)?)?;
+    m.add_function(wrap_pyfunction!(render::work, m)?)?;
     m.add_function(wrap_pyfunction!(encode::encode_image, m)?)?;
     m.add_function(wrap_pyfunction!(encode::save_image, m)?)?;
     m.add_function(wrap_pyfunction!(encode::encode_frames, m)?)?;

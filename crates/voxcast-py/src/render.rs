@@ -20,6 +20,25 @@ use crate::volume::NativeVolume;
 /// The largest thread count accepted (as the CLI's `--threads`).
 const MAX_THREADS: usize = 1024;
 
+/// The work a frame of `volume` as `scene` asks for, known before it starts (the library's
+/// `Resolved::work`): the rays, the most samples a ray can take, and their product.
+#[pyfunction]
+#[pyo3(signature = (volume, scene, tf=None))]
+pub fn work(
+    volume: &Bound<'_, NativeVolume>,
+    scene: &str,
+    tf: Option<&str>,
+) -> PyResult<(u64, u64, u64)> {
+    let scene = Scene::from_json_str(scene).map_err(scene_error)?;
+    if scene.input.is_some() {
+        return Err(value_error("a render of a volume takes no input"));
+    }
+    let volume = volume.get().volume.clone();
+    let frame = scene.resolve(&volume, tf).map_err(scene_error)?;
+    let work = frame.work(volume.geometry());
+    Ok((work.rays, work.samples_per_ray, work.samples()))
+}
+
 /// Renders `volume` as `scene` (JSON, the scene file's keys) asks, the transfer function
 /// given inline (`tf`: voxcast or ParaView JSON) or by the scene. Returns the image as an
 /// (H, W, 4) array — uint8 (`round(clamp(x, 0, 1)·255)`, as the CLI's PNG) or float32
@@ -44,6 +63,11 @@ pub fn render<'py>(
         // The CLI's warning line, in keywords, as a Python warning (an error where the
         // warnings filter says so).
         let text = CString::new(warning.replace("--preset ", "preset=")).unwrap_or_default();
+        PyErr::warn(py, &py.get_type::<PyUserWarning>(), &text, 1)?;
+    }
+    if let Some(warning) = frame.work_warning(volume.geometry()) {
+        // Above the library's LONG_FRAME_SAMPLES, before the render starts.
+        let text = CString::new(warning).unwrap_or_default();
         PyErr::warn(py, &py.get_type::<PyUserWarning>(), &text, 1)?;
     }
     let pool = pool(threads)?;

@@ -9,6 +9,7 @@ use voxcast::camera::{AxisView, Camera, Orbit, Projection};
 use voxcast::classify::{preset, unit_mismatch, TransferFunction, TransferFunction2d};
 use voxcast::render::{capability, Classification, Clip, Mode, ModeKind, Plane, RayCasting};
 use voxcast::render::{Bricking, RenderSettings, Strategy, StrategyKind};
+use voxcast::render::{WorkEstimate, LONG_FRAME_SAMPLES};
 use voxcast::shade::BlinnPhong;
 use voxcast::volume::{Geometry, ValueRange, DEFAULT_BRICK};
 use voxcast::Volume;
@@ -39,6 +40,27 @@ pub struct Resolved {
     pub camera: Camera,
     /// The 1D transfer function.
     pub transfer: TransferFunction,
+}
+
+impl Resolved {
+    /// The frame's work on a volume of `geometry`: rays × the most samples a ray can take
+    /// ([`voxcast::render::work`]), known before it starts.
+    pub fn work(&self, geometry: &Geometry) -> WorkEstimate {
+        self.settings.work(geometry, &self.camera)
+    }
+
+    /// A warning for a frame whose work is over [`LONG_FRAME_SAMPLES`] (a render of tens of
+    /// seconds or more), saying what would make it smaller; `None` below it.
+    pub fn work_warning(&self, geometry: &Geometry) -> Option<String> {
+        let work = self.work(geometry);
+        (work.samples() > LONG_FRAME_SAMPLES).then(|| {
+            format!(
+                "this frame may take a long time: up to {} (a larger step or a smaller \
+                 size makes it shorter)",
+                work.describe(&self.camera)
+            )
+        })
+    }
 }
 
 impl Scene {
@@ -391,6 +413,20 @@ mod tests {
 
     fn scene(json: &str) -> Scene {
         Scene::from_json_str(json).unwrap()
+    }
+
+    #[test]
+    fn the_work_of_a_frame_is_known_before_it_starts_and_a_long_one_warns() {
+        let volume = Phantom::MarschnerLobb.generate(64, VoxelType::U8).unwrap();
+        let g = volume.geometry();
+        let small = scene(r#"{"size": "128x128"}"#).resolve(&volume, None).unwrap();
+        // 63·√3 = 109.1 voxels at step 0.5: 218 steps and the first sample.
+        assert_eq!(small.work(g).samples_per_ray, 219);
+        assert_eq!(small.work(g).samples(), 128 * 128 * 219);
+        assert_eq!(small.work_warning(g), None);
+        let huge = scene(r#"{"size": "4096x4096", "step": 0.01}"#).resolve(&volume, None).unwrap();
+        let w = huge.work_warning(g).expect("a warning");
+        assert!(w.contains("4096x4096 rays × 10912 samples per ray"), "{w}");
     }
 
     #[test]

@@ -90,6 +90,9 @@ impl RenderCommand {
     ) -> Result<()> {
         let mut frame = scene.resolve(volume, None).map_err(cli)?;
         crate::scene::warn_preset(&scene, &volume.value_range());
+        if let Some(warning) = frame.work_warning(volume.geometry()) {
+            eprintln!("warning: {warning}");
+        }
         if let Some(finest) = pin {
             frame.transfer = voxcast::render::lod::pinned_transfer(frame.transfer, finest);
         }

@@ -11,7 +11,7 @@ The renderer is voxcast's library (the CLI's, the same pixels); the options are 
 
 from ._image import Image
 from ._options import RenderOptions
-from ._render import MODE_ALIASES, OptionError, Renderer, orbit, render, save_animation
+from ._render import MODE_ALIASES, OptionError, Renderer, orbit, render, save_animation, work
 from ._transfer import COLORMAP_NAMES, TransferFunction
 from ._voxcast import PRESETS, __version__
 from ._volume import CONVERTED_DTYPES, NATIVE_DTYPES, Volume, open
@@ -35,4 +35,5 @@ __all__ = [
     "orbit",
     "render",
     "save_animation",
+    "work",
 ]

@@ -236,6 +236,15 @@ class Renderer:
         array, transparent = _voxcast.render(self.volume._native, scene, inline, threads, as_float)
         return Image(array, transparent)
 
+    def work(self, **options: Unpack[RenderOptions]) -> Dict[str, int]:
+        """The work of a frame (keywords as :meth:`render`'s), known before it renders:
+        ``{"rays": width·height, "samples_per_ray": the most samples a ray can take,
+        "samples": their product}`` — the kept box's diagonal over the step (the library's
+        estimate, the one the viewer's budget and the long-frame warning use)."""
+        scene, inline, _, _ = _scene({**self.options, **options})
+        rays, per_ray, samples = _voxcast.work(self.volume._native, scene, inline)
+        return {"rays": rays, "samples_per_ray": per_ray, "samples": samples}
+
     def orbit(
         self,
         frames: int = 36,
@@ -302,6 +311,13 @@ def render(volume: Union[Volume, Any], **options: Unpack[RenderOptions]) -> Imag
     (``KeyboardInterrupt``).
     """
     return Renderer(volume).render(**options)
+
+
+def work(volume: Union[Volume, Any], **options: Unpack[RenderOptions]) -> Dict[str, int]:
+    """The work a frame of :func:`render` with these keywords would take, known before it
+    starts (see :meth:`Renderer.work`); :func:`render` warns (``UserWarning``) before a
+    frame over 2·10¹⁰ samples."""
+    return Renderer(volume).work(**options)
 
 
 def orbit(

@@ -31,6 +31,7 @@ pub mod splat;
 mod strategy;
 mod template;
 pub mod texture_slicing;
+pub mod work;
 
 pub use bricks::Bricking;
 pub use capability::{Feature, Unsupported};
@@ -42,3 +43,4 @@ pub use packet::available as ray_packets_available;
 pub use renderer::{render, render_cancellable, render_with, Cpu, Renderer};
 pub use settings::{Limitation, Order, RenderError, RenderSettings, RenderStats, MIN_STEP};
 pub use strategy::{Connectivity, RayCasting, Strategy, StrategyKind, Traversal};
+pub use work::{WorkEstimate, LONG_FRAME_SAMPLES};
