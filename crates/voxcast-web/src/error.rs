@@ -37,7 +37,8 @@ pub enum WebError {
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 #[error("{status}: {message}")]
 pub struct ApiError {
-    /// 400 for a bad parameter, 403/404 for paths, 409 for a superseded frame, 503 when busy.
+    /// 400 for a bad parameter, 403/404 for paths, 409 for a superseded frame, 413
+    /// for a frame over the work budget, 503 when busy or past the render timeout.
     pub status: StatusCode,
     /// What went wrong, for a person.
     pub message: String,
@@ -69,6 +70,14 @@ impl ApiError {
             status: StatusCode::SERVICE_UNAVAILABLE,
             message: "too many renders in progress; try again".into(),
         }
+    }
+    /// A frame asking for more work than the server's budget (413).
+    pub fn too_much_work(message: impl Into<String>) -> ApiError {
+        ApiError { status: StatusCode::PAYLOAD_TOO_LARGE, message: message.into() }
+    }
+    /// A request past the server's render timeout (503).
+    pub fn timed_out(message: impl Into<String>) -> ApiError {
+        ApiError { status: StatusCode::SERVICE_UNAVAILABLE, message: message.into() }
     }
     /// A failure on our side (500).
     pub fn internal(message: impl Into<String>) -> ApiError {

@@ -13,8 +13,10 @@
 //!   under the data dir);
 //! - [`levels`]: each volume's levels of detail, finest first, read on demand;
 //! - [`lod`]: which level a frame draws (coarse while the user drags), and its settings there;
-//! - [`queue`]: the render queue — latest request wins per client, stale frames are dropped
-//!   before they start and cancelled between tiles while they run;
+//! - [`queue`]: the render queue — a work budget checked before a frame starts, fair turns
+//!   between clients (round-robin, one slot each, each slot its own thread pool), a deadline
+//!   per request; latest request wins per client, stale frames are dropped before they start
+//!   and cancelled between tiles while they run;
 //! - [`encode`]: PNG and JPEG;
 //! - `routes` and `assets`: the HTTP API and the page.
 //!
@@ -35,6 +37,7 @@ pub mod lod;
 pub mod queue;
 mod routes;
 pub mod scene;
+mod turns;
 pub mod volumes;
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
@@ -134,6 +137,8 @@ impl Server {
     /// Serves requests until the process ends.
     pub async fn run(self) -> Result<(), WebError> {
         let app = routes::router(self.state);
+        // The peer's address names the fair-turn queue of a request without a client id.
+        let app = app.into_make_service_with_connect_info::<SocketAddr>();
         axum::serve(self.listener, app).await.map_err(WebError::Io)
     }
 }

@@ -9,8 +9,22 @@
 //! checks.
 
 use std::path::{Component, Path, PathBuf};
+use std::time::Duration;
 
 use crate::ApiError;
+
+/// The default [`Limits::max_samples_per_frame`]: the dearest frame it lets through (shaded
+/// DVR of a 256³ Marschner–Lobb phantom, early ray termination off, 1063² at step 0.5)
+/// renders in 5 to 7 s on two cores shared with other work; the page's default frame of a
+/// 256³ volume (512², step 0.5: 512² × 884 samples) is a quarter of it, and 1024² at step
+/// 0.5 still fits.
+pub const DEFAULT_MAX_SAMPLES_PER_FRAME: u64 = 1_000_000_000;
+
+/// The default [`Limits::render_timeout`].
+pub const DEFAULT_RENDER_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// The default [`Limits::max_concurrent_renders`]: clients whose frames render at once.
+pub const DEFAULT_CONCURRENT_RENDERS: usize = 4;
 
 /// The caps on requests.
 #[derive(Debug, Clone, PartialEq)]
@@ -19,10 +33,18 @@ pub struct Limits {
     pub max_side: usize,
     /// The largest request body in bytes.
     pub max_body_bytes: usize,
-    /// Renders that may run at once (each uses every core through rayon).
+    /// Renders that may run at once, each of another client ([`crate::queue`]: fair turns),
+    /// each on its own pool of as many threads as cores, the cores time-shared between them.
     pub max_concurrent_renders: usize,
     /// Renders that may wait for a slot; past that a request gets 503.
     pub max_queued_renders: usize,
+    /// The most work a frame may ask for: rays × the most samples a ray can take
+    /// ([`voxcast::render::WorkEstimate`]); a frame over it is refused (413) before it
+    /// starts.
+    pub max_samples_per_frame: u64,
+    /// How long a request may take from its arrival: a frame still waiting then is answered
+    /// 503, and one still rendering is cancelled (at its next tile) and answered 503.
+    pub render_timeout: Duration,
     /// The largest phantom side the page may ask for.
     pub max_phantom_side: usize,
     /// Volumes kept open at once (the server's own is always kept).
@@ -39,8 +61,10 @@ impl Default for Limits {
         Limits {
             max_side: 4096,
             max_body_bytes: 1 << 20,
-            max_concurrent_renders: 1,
+            max_concurrent_renders: DEFAULT_CONCURRENT_RENDERS,
             max_queued_renders: 16,
+            max_samples_per_frame: DEFAULT_MAX_SAMPLES_PER_FRAME,
+            render_timeout: DEFAULT_RENDER_TIMEOUT,
             max_phantom_side: 256,
             max_cached_volumes: 3,
             max_volume_bytes: 2 << 30,
@@ -58,6 +82,24 @@ impl Limits {
             )));
         }
         Ok(())
+    }
+
+    /// Checks a frame's work against [`Limits::max_samples_per_frame`] (413 past it, saying
+    /// the budget).
+    pub fn check_work(
+        &self,
+        work: &voxcast::render::WorkEstimate,
+        camera: &voxcast::camera::Camera,
+    ) -> Result<(), ApiError> {
+        let budget = self.max_samples_per_frame;
+        if work.samples() <= budget {
+            return Ok(());
+        }
+        Err(ApiError::too_much_work(format!(
+            "this frame asks for up to {}, over the server's budget of {budget} samples per \
+             frame (max-samples-per-frame): use a larger step or a smaller size",
+            work.describe(camera)
+        )))
     }
 }
 

@@ -1,5 +1,19 @@
-//! The render queue: a bounded number of renders at once, a bounded wait, and the latest
-//! request of each client winning.
+//! The render queue: a work budget checked before a frame starts, fair turns between
+//! clients, a deadline per request, and the latest request of each client winning.
+//!
+//! - **Budget.** A frame's work is estimated before anything else
+//!   ([`voxcast::render::WorkEstimate`]: rays × the most samples a ray can take through the
+//!   kept box at the step); past [`Limits::max_samples_per_frame`] it is refused at once
+//!   (413, the budget in the message).
+//! - **Fair turns** ([`crate::turns`]). Each client — its client id, else its address — has
+//!   its own queue and holds at most one of the `max_concurrent_renders` slots at a time;
+//!   free slots go round-robin to the clients waiting. Each slot renders on its own pool
+//!   of as many threads as cores, so frames of different clients render at once, the cores
+//!   time-shared: one client's long frame never holds another's small one behind it.
+//! - **Deadline.** A request has [`Limits::render_timeout`] from its arrival: one still
+//!   waiting then is answered 503, and a render still running is cancelled through the
+//!   library's flag (it stops at its next tile) and answered 503, whether or not the client
+//!   is still there. A render whose client has gone is cancelled too.
 //!
 //! Each request may carry a client id and a sequence number, and gets a cancel flag. A
 //! client's newer request makes its older ones stale and sets their flags: a stale request
@@ -12,16 +26,17 @@
 
 use serde::Serialize;
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use tokio::sync::{OwnedSemaphorePermit, Semaphore};
+use tokio::sync::Notify;
 use voxcast::camera::Camera;
 use voxcast::classify::TransferFunction;
-use voxcast::render::{render_cancellable, RenderError, RenderSettings};
+use voxcast::render::{render_cancellable, RenderError, RenderSettings, WorkEstimate};
 use voxcast::Volume;
 
+use crate::turns::{Turn, Turns};
 use crate::{ApiError, Limits};
 
 /// Client ids remembered before the idle ones are forgotten.
@@ -42,6 +57,16 @@ pub struct RenderJob {
     pub client: Option<String>,
     /// The request's number within its client.
     pub seq: u64,
+    /// Whose turn the frame waits for: the client id where given, else the address the
+    /// request came from.
+    pub owner: String,
+}
+
+impl RenderJob {
+    /// The frame's work ([`RenderSettings::work`] on the level drawn).
+    pub fn work(&self) -> WorkEstimate {
+        self.settings.work(self.volume.geometry(), &self.camera)
+    }
 }
 
 /// A rendered frame, 8-bit straight RGBA.
@@ -70,8 +95,13 @@ pub struct QueueStats {
     pub dropped: u64,
     /// Stale renders stopped part-way.
     pub cancelled: u64,
-    /// Requests refused with 503.
+    /// Requests refused with 503 because the queue was full.
     pub refused: u64,
+    /// Requests refused (413) because their work was over the budget.
+    pub over_budget: u64,
+    /// Requests answered 503 at the render timeout: still waiting, or cancelled while
+    /// rendering.
+    pub timed_out: u64,
     /// Requests running or waiting now.
     pub in_progress: u64,
     /// Wall time of the finished renders, in microseconds.
@@ -92,6 +122,8 @@ struct Counters {
     dropped: AtomicU64,
     cancelled: AtomicU64,
     refused: AtomicU64,
+    over_budget: AtomicU64,
+    timed_out: AtomicU64,
     completed_us: AtomicU64,
     cancelled_us: AtomicU64,
     cancel_latency_us_max: AtomicU64,
@@ -106,19 +138,53 @@ fn micros(d: std::time::Duration) -> u64 {
     u64::try_from(d.as_micros()).unwrap_or(u64::MAX)
 }
 
-/// A request's cancel flag, and when it was set.
+/// Why a request's flag was set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+enum Why {
+    /// A newer request of the same client came.
+    Superseded = 1,
+    /// The render timeout passed.
+    Deadline = 2,
+    /// Nobody waits for the answer any more.
+    Gone = 3,
+}
+
+/// A request's cancel flag, why and when it was set, and a wake-up for its wait.
 #[derive(Debug, Default)]
 struct Cancel {
     flag: AtomicBool,
+    why: AtomicU8,
     at: Mutex<Option<Instant>>,
+    wake: Notify,
 }
 
 impl Cancel {
     fn set(&self) {
-        if !self.flag.swap(true, Ordering::AcqRel) {
+        self.set_for(Why::Superseded);
+    }
+    /// Sets the flag for `why` (the first reason stays). The reason and the time are
+    /// stored before the flag, so whoever sees the flag set sees why.
+    fn set_for(&self, why: Why) {
+        let first = self.why.compare_exchange(0, why as u8, Ordering::AcqRel, Ordering::Acquire);
+        if first.is_ok() {
             if let Ok(mut at) = self.at.lock() {
                 *at = Some(Instant::now());
             }
+            self.flag.store(true, Ordering::Release);
+            self.wake.notify_one();
+        }
+    }
+    /// Why the flag is set; `None` while it is not.
+    fn why(&self) -> Option<Why> {
+        if !self.is_set() {
+            return None;
+        }
+        match self.why.load(Ordering::Acquire) {
+            1 => Some(Why::Superseded),
+            2 => Some(Why::Deadline),
+            3 => Some(Why::Gone),
+            _ => None,
         }
     }
     fn is_set(&self) -> bool {
@@ -138,8 +204,9 @@ struct ClientState {
 
 #[derive(Debug)]
 struct Inner {
-    slots: Arc<Semaphore>,
+    turns: Arc<Turns>,
     capacity: usize,
+    limits: Limits,
     in_progress: AtomicUsize,
     clients: Mutex<HashMap<String, ClientState>>,
     counters: Counters,
@@ -212,8 +279,9 @@ impl RenderQueue {
         let running = limits.max_concurrent_renders.max(1);
         RenderQueue {
             inner: Arc::new(Inner {
-                slots: Arc::new(Semaphore::new(running)),
+                turns: Arc::new(Turns::new(running)),
                 capacity: running + limits.max_queued_renders,
+                limits: limits.clone(),
                 in_progress: AtomicUsize::new(0),
                 clients: Mutex::new(HashMap::new()),
                 counters: Counters::default(),
@@ -232,6 +300,8 @@ impl RenderQueue {
             dropped: get(&c.dropped),
             cancelled: get(&c.cancelled),
             refused: get(&c.refused),
+            over_budget: get(&c.over_budget),
+            timed_out: get(&c.timed_out),
             in_progress: self.inner.in_progress.load(Ordering::Relaxed) as u64,
             completed_us: get(&c.completed_us),
             cancelled_us: get(&c.cancelled_us),
@@ -240,49 +310,115 @@ impl RenderQueue {
         }
     }
 
-    /// Waits for a slot and renders `job`: 503 when the queue is full, 409 when a newer
-    /// request of the same client came first (before or during the render).
+    /// The work budget per frame, in samples.
+    pub fn max_samples_per_frame(&self) -> u64 {
+        self.inner.limits.max_samples_per_frame
+    }
+
+    /// The render timeout.
+    pub fn render_timeout(&self) -> Duration {
+        self.inner.limits.render_timeout
+    }
+
+    /// Checks `job`'s work against the budget, waits for its client's turn and renders it:
+    /// 413 over the budget, 503 when the queue is full or at the render timeout, 409 when a
+    /// newer request of the same client came first (before or during the render).
     pub async fn run(&self, job: RenderJob) -> Result<Frame, ApiError> {
         let inner = &self.inner;
         bump(&inner.counters.requested, 1);
+        if let Err(e) = inner.limits.check_work(&job.work(), &job.camera) {
+            bump(&inner.counters.over_budget, 1);
+            return Err(e);
+        }
+        let now = tokio::time::Instant::now();
+        let deadline = now
+            .checked_add(inner.limits.render_timeout)
+            .unwrap_or_else(|| now + Duration::from_secs(365 * 86_400));
         let ticket = inner.register(&job.client, job.seq);
         let Some(place) = inner.enter() else {
             bump(&inner.counters.refused, 1);
             return Err(ApiError::busy());
         };
-        let permit = inner
-            .slots
-            .clone()
-            .acquire_owned()
-            .await
-            .map_err(|e| ApiError::internal(e.to_string()))?;
+        let mut wait = inner.turns.wait(job.owner.clone());
+        let turn = tokio::select! {
+            turn = wait.turn() => turn,
+            () = ticket.cancel.wake.notified() => {
+                bump(&inner.counters.dropped, 1);
+                return Err(ApiError::superseded());
+            }
+            () = tokio::time::sleep_until(deadline) => {
+                bump(&inner.counters.timed_out, 1);
+                return Err(ApiError::timed_out(format!(
+                    "no render slot came free within the server's render timeout of {}",
+                    seconds(inner.limits.render_timeout)
+                )));
+            }
+        };
+        drop(wait);
         if ticket.cancel.is_set() {
             bump(&inner.counters.dropped, 1);
             return Err(ApiError::superseded());
         }
         bump(&inner.counters.started, 1);
+        // The deadline holds whether or not the request is still there to see it.
+        let cancel = ticket.cancel.clone();
+        let watchdog = tokio::spawn(async move {
+            tokio::time::sleep_until(deadline).await;
+            cancel.set_for(Why::Deadline);
+        });
+        let gone = SetOnDrop(Some(ticket.cancel.clone()));
         let inner = inner.clone();
         let task = tokio::task::spawn_blocking(move || {
-            run_blocking(&inner, &job, &ticket.cancel, place, permit)
+            let out = run_blocking(&inner, &job, &ticket.cancel, place, turn);
+            watchdog.abort();
+            out
         });
-        task.await.map_err(|e| ApiError::internal(format!("render failed: {e}")))?
+        let out = task.await.map_err(|e| ApiError::internal(format!("render failed: {e}")));
+        gone.disarm();
+        out?
     }
 }
 
-/// Renders on a blocking thread, holding the place and the slot until done (even if the
-/// request that asked has gone).
+/// Sets a flag for [`Why::Gone`] when dropped: the request's future was dropped while
+/// its frame rendered (the client went away).
+struct SetOnDrop(Option<Arc<Cancel>>);
+
+impl SetOnDrop {
+    /// The render has answered: nothing to set.
+    fn disarm(mut self) {
+        self.0 = None;
+    }
+}
+
+impl Drop for SetOnDrop {
+    fn drop(&mut self) {
+        if let Some(cancel) = self.0.take() {
+            cancel.set_for(Why::Gone);
+        }
+    }
+}
+
+/// `d` in seconds for a message: `30 s`, `0.25 s`.
+pub(crate) fn seconds(d: Duration) -> String {
+    format!("{} s", d.as_secs_f64())
+}
+
+/// Renders on a blocking thread, on the turn's pool, holding the place and the turn until
+/// done.
 fn run_blocking(
     inner: &Inner,
     job: &RenderJob,
     cancel: &Cancel,
     _place: Place,
-    _permit: OwnedSemaphorePermit,
+    turn: Turn,
 ) -> Result<Frame, ApiError> {
     let c = &inner.counters;
     let start = Instant::now();
     let volume = &job.volume;
-    let outcome =
-        render_cancellable(volume, &job.camera, &job.tf, &job.settings, Some(&cancel.flag));
+    let outcome = turn.install(|| {
+        render_cancellable(volume, &job.camera, &job.tf, &job.settings, Some(&cancel.flag))
+    });
+    drop(turn);
     let elapsed = start.elapsed();
     match outcome {
         Ok((image, _)) => {
@@ -298,6 +434,14 @@ fn run_blocking(
             let latency = cancel.set_at().map(|at| micros(at.elapsed())).unwrap_or(0);
             c.cancel_latency_us_last.store(latency, Ordering::Relaxed);
             c.cancel_latency_us_max.fetch_max(latency, Ordering::Relaxed);
+            if cancel.why() == Some(Why::Deadline) {
+                bump(&c.timed_out, 1);
+                return Err(ApiError::timed_out(format!(
+                    "render cancelled after {:.1} s: past the server's render timeout of {}",
+                    elapsed.as_secs_f64(),
+                    seconds(inner.limits.render_timeout)
+                )));
+            }
             Err(ApiError::superseded())
         }
         Err(e) => Err(ApiError::bad_request(e.to_string())),

@@ -12,16 +12,21 @@
 //! | `POST /api/scene` | a [`FrameRequest`] → `{scene, tf, tf_file}` for `voxcast render --scene-file` |
 //! | `GET /api/stats` | the render queue's counters |
 //!
+//! A frame over the work budget is answered 413 before it starts, one past the render
+//! timeout 503 ([`crate::queue`]); a frame rendered says its estimated work in
+//! `x-voxcast-samples` (rays × the most samples per ray).
+//!
 //! A frame draws one level of the volume's pyramid ([`crate::lod`]: a coarse one when the
 //! request says `interacting`) and says which: `x-voxcast-level: L/K` (level L of K, 0 the
 //! finest), `x-voxcast-level-dims: XxYxZ`, `x-voxcast-level-wanted: W` (the level it wanted);
 //! `x-voxcast-loading: W` while the wanted level is being read (a later frame draws it), and
 //! `x-voxcast-level-error` when reading it failed.
 
+use std::net::SocketAddr;
 use std::sync::Arc;
 
 use axum::extract::rejection::{JsonRejection, QueryRejection};
-use axum::extract::{DefaultBodyLimit, Query, State};
+use axum::extract::{ConnectInfo, DefaultBodyLimit, Query, State};
 use axum::http::{header, HeaderName, HeaderValue};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
@@ -159,6 +164,9 @@ async fn info(
         "presets": PRESET_NAMES.iter().chain([&GREY_RAMP]).collect::<Vec<_>>(),
         "formats": ["jpeg", "png"],
         "max_side": s.limits.max_side,
+        "max_samples_per_frame": s.queue.max_samples_per_frame(),
+        "render_timeout_s": s.queue.render_timeout().as_secs_f64(),
+        "max_concurrent_renders": s.limits.max_concurrent_renders,
         "data_dir": s.volumes.has_data_dir(),
         "default_size": [DEFAULT_SIZE.0, DEFAULT_SIZE.1],
     })))
@@ -280,7 +288,7 @@ struct Drawn {
 /// Picks the level a prepared frame draws: the one it wants where it is loaded, else the
 /// nearest loaded one (the wanted one then being read), skipping levels the settings do
 /// not fit (an isovalue outside a coarse level's range).
-fn pick_level(p: Prepared, req: &FrameRequest) -> Result<Drawn, ApiError> {
+fn pick_level(p: Prepared, req: &FrameRequest, peer: SocketAddr) -> Result<Drawn, ApiError> {
     let levels = &p.entry.levels;
     let finest = levels.finest();
     let wanted = lod::wanted_level(levels.geometries(), &p.scene, &p.frame.camera, req.interacting)
@@ -299,8 +307,12 @@ fn pick_level(p: Prepared, req: &FrameRequest) -> Result<Drawn, ApiError> {
         let tf = lod::pinned_transfer(p.frame.transfer.clone(), finest);
         let (client, seq) = (req.client.clone(), req.seq.unwrap_or(0));
         let camera = p.frame.camera.clone();
+        let owner = match &client {
+            Some(c) => format!("client {c}"),
+            None => format!("address {}", peer.ip()),
+        };
         return Ok(Drawn {
-            job: RenderJob { volume, settings, tf, camera, client, seq },
+            job: RenderJob { volume, settings, tf, camera, client, seq, owner },
             level,
             count: levels.count(),
             dims,
@@ -329,12 +341,14 @@ fn format_of(req: &FrameRequest) -> Result<Format, ApiError> {
 
 async fn render(
     State(s): Shared,
+    ConnectInfo(peer): ConnectInfo<SocketAddr>,
     body: Result<Json<FrameRequest>, JsonRejection>,
 ) -> Result<Response, ApiError> {
     let Json(req) = body.map_err(json_rejection)?;
     let format = format_of(&req)?;
-    let drawn = pick_level(prepare(&s, &req).await?, &req)?;
+    let drawn = pick_level(prepare(&s, &req).await?, &req, peer)?;
     let seq = drawn.job.seq;
+    let samples = drawn.job.work().samples();
     let frame = s.queue.run(drawn.job).await?;
     let (w, h, ms) = (frame.width, frame.height, frame.render_ms);
     let bytes = tokio::task::spawn_blocking(move || encode(&frame.rgba, w, h, format))
@@ -353,6 +367,7 @@ async fn render(
     set("x-render-ms", format!("{ms:.1}"));
     set("x-image-size", format!("{w}x{h}"));
     set("x-seq", seq.to_string());
+    set("x-voxcast-samples", samples.to_string());
     set("x-voxcast-level", format!("{}/{}", drawn.level, drawn.count));
     let [x, y, z] = drawn.dims;
     set("x-voxcast-level-dims", format!("{x}x{y}x{z}"));

@@ -5,7 +5,11 @@ use anyhow::{Context, Result};
 use clap::Args;
 use std::net::IpAddr;
 use std::path::PathBuf;
+use std::time::Duration;
 
+use voxcast_web::limits::{
+    DEFAULT_CONCURRENT_RENDERS, DEFAULT_MAX_SAMPLES_PER_FRAME, DEFAULT_RENDER_TIMEOUT,
+};
 use voxcast_web::{Limits, Server, ServerConfig};
 
 /// Arguments of `voxcast serve`.
@@ -22,9 +26,15 @@ pub struct ServeCommand {
     /// Folder whose volumes the page may open (nothing outside it)
     #[arg(long)]
     data_dir: Option<PathBuf>,
-    /// Renders that may run at once
-    #[arg(long, default_value_t = 1)]
+    /// Renders that may run at once, each of another client (round-robin turns between clients, each render on its own pool of threads)
+    #[arg(long, default_value_t = DEFAULT_CONCURRENT_RENDERS)]
     max_renders: usize,
+    /// The most work a frame may ask for, in samples: width × height × the most samples a ray can take (the kept box's diagonal over the step); larger frames are refused before they start
+    #[arg(long, default_value_t = DEFAULT_MAX_SAMPLES_PER_FRAME)]
+    max_samples_per_frame: u64,
+    /// Seconds a request may take from its arrival; a render still running then is cancelled and answered 503
+    #[arg(long, value_parser = parse_timeout, default_value_t = DEFAULT_RENDER_TIMEOUT.as_secs_f64())]
+    render_timeout: f64,
     /// Renders that may wait; more get 503
     #[arg(long, default_value_t = 16)]
     max_queued: usize,
@@ -53,6 +63,8 @@ impl ServeCommand {
             limits: Limits {
                 max_concurrent_renders: self.max_renders.max(1),
                 max_queued_renders: self.max_queued,
+                max_samples_per_frame: self.max_samples_per_frame,
+                render_timeout: Duration::from_secs_f64(self.render_timeout),
                 ..Limits::default()
             },
             ..ServerConfig::default()
@@ -66,5 +78,15 @@ impl ServeCommand {
             server.run().await?;
             Ok(())
         })
+    }
+}
+
+/// The longest `--render-timeout`, in seconds (a day).
+const MAX_TIMEOUT_S: f64 = 86_400.0;
+
+fn parse_timeout(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(t) if t > 0.0 && t <= MAX_TIMEOUT_S => Ok(t),
+        _ => Err(format!("'{s}' must be a number of seconds above 0 and at most {MAX_TIMEOUT_S}")),
     }
 }
