@@ -267,6 +267,14 @@ pub enum RenderError {
     /// The frame was cancelled before it finished.
     #[error("render cancelled")]
     Cancelled,
+    /// A renderer in another crate (a GPU backend) failed on its own device.
+    #[error("{backend}: {why}")]
+    Backend {
+        /// The renderer's name.
+        backend: &'static str,
+        /// What went wrong, in its words.
+        why: String,
+    },
     /// The brick request cannot be met.
     #[error("{0}")]
     Bricks(#[from] crate::volume::BrickError),

@@ -1,0 +1,355 @@
+//! voxcast on the GPU: a ray caster in a WGSL compute shader, on wgpu, that gives the CPU's
+//! pictures under the same conventions (docs/conventions.md; docs/gpu.md says what is done).
+//!
+//! [`Gpu`] implements the library's [`Renderer`]. Its design, in three choices:
+//!
+//! - **The CPU's sample lattice, exactly.** The host sets every ray up as the CPU ray caster
+//!   does — `Camera::ray`, then `RaySpace::clip_offset` in f64 (crop box, clip planes, the
+//!   jitter fraction of the same per-pixel hash) — and hands the shader the first sample,
+//!   the step and the count in voxel space as f32, so the shader's samples are the CPU's
+//!   `start + step·i`. A frame's setup is a few operations per pixel; the marching is on the GPU.
+//! - **Native voxels, trilinear in the shader.** The voxels are one storage buffer of their
+//!   native values (u8 four to a u32 word, u16 and i16 two, f32 as they are), read back to
+//!   f32 exactly and interpolated with the CPU's arithmetic in its order. No hardware
+//!   filtering (its 8-bit fractions would miss the tolerance), no conversion to f32 on upload
+//!   (u16 voxels stay 2 bytes). The upload is kept between frames of the same volume.
+//! - **The library's tables.** The baked, step-corrected TF table ([`TransferLut::layout`])
+//!   is uploaded each frame as it is and looked up with its own rule; gradient opacity and
+//!   the isosurfaces go as small lists.
+//!
+//! What it does not render yet it refuses before any work ([`Gpu::check`]): strategies other
+//! than ray casting, traversals other than uniform steps, the adaptive step, bricks,
+//! pre-integrated and 2D classification, slice mode. Empty-space skipping and ray packets
+//! only make the CPU faster (they never change an image); the GPU takes every sample.
+//!
+//! [`TransferLut::layout`]: voxcast::classify::lut::TransferLut::layout
+
+mod frame;
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use thiserror::Error;
+use voxcast::camera::Camera;
+use voxcast::render::{
+    Classification, Feature, FrameContext, Limitation, Mode, RenderError, RenderSettings,
+    RenderStats, Renderer, Strategy, StrategyKind, Traversal, Unsupported,
+};
+use voxcast::{Image, Volume, VoxelData};
+
+pub use frame::GpuFrame;
+
+/// What goes wrong on the GPU path, by fault.
+#[derive(Debug, Error)]
+pub enum GpuError {
+    /// No adapter (GPU, or a software rasteriser such as lavapipe) was found.
+    #[error("no GPU adapter found (backends {backends}): install a Vulkan driver (for a software one, Mesa's lavapipe: mesa-vulkan-drivers), or render on the CPU")]
+    NoAdapter {
+        /// The backends searched.
+        backends: String,
+    },
+    /// The adapter would not give a device.
+    #[error("the GPU adapter {adapter} gave no device: {why}")]
+    NoDevice {
+        /// The adapter's name.
+        adapter: String,
+        /// wgpu's words.
+        why: String,
+    },
+    /// The request uses something the GPU backend does not render.
+    #[error("the GPU backend does not render {what} yet")]
+    Unsupported {
+        /// What, in concepts.
+        what: String,
+        /// The library's feature, where there is one.
+        feature: Option<Feature>,
+    },
+    /// A buffer would pass one of the device's limits.
+    #[error("the {what} takes {bytes} bytes, more than the GPU's limit of {limit} bytes ({name}): render it on the CPU")]
+    TooLarge {
+        /// What the buffer holds.
+        what: &'static str,
+        /// Its size.
+        bytes: u64,
+        /// The limit.
+        limit: u64,
+        /// The limit's name in wgpu's `Limits`.
+        name: &'static str,
+    },
+    /// The frame failed on the device (a lost device, a failed read-back).
+    #[error("the GPU failed: {0}")]
+    Device(String),
+    /// The library refused the request.
+    #[error(transparent)]
+    Render(#[from] RenderError),
+}
+
+impl From<GpuError> for RenderError {
+    fn from(e: GpuError) -> Self {
+        match e {
+            GpuError::Render(r) => r,
+            GpuError::TooLarge { what, bytes, limit, .. } => RenderError::Limited {
+                strategy: StrategyKind::RayCast,
+                why: Limitation::TooMuchMemory {
+                    what: format!("GPU buffer for the {what}"),
+                    bytes: Some(bytes),
+                    limit,
+                },
+            },
+            GpuError::Unsupported { feature: Some(option), .. } => {
+                RenderError::Unsupported(Unsupported {
+                    strategy: StrategyKind::RayCast,
+                    option,
+                    with: None,
+                })
+            }
+            other => RenderError::Backend { backend: "gpu", why: other.to_string() },
+        }
+    }
+}
+
+/// One adapter wgpu can see, for reports (`voxcast info --backends`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AdapterSummary {
+    /// The device's name (`llvmpipe (LLVM 15.0.6, 256 bits)`, `NVIDIA H100`, …).
+    pub name: String,
+    /// The API (`vulkan`, `gl`, …).
+    pub backend: String,
+    /// Discrete, integrated, virtual, CPU or other.
+    pub device_type: String,
+    /// The driver and its version.
+    pub driver: String,
+}
+
+impl std::fmt::Display for AdapterSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({}, {}", self.name, self.backend, self.device_type)?;
+        if !self.driver.is_empty() {
+            write!(f, ", {}", self.driver)?;
+        }
+        f.write_str(")")
+    }
+}
+
+fn summary(info: &wgpu::AdapterInfo) -> AdapterSummary {
+    let driver = [info.driver.as_str(), info.driver_info.as_str()]
+        .iter()
+        .filter(|s| !s.is_empty())
+        .copied()
+        .collect::<Vec<_>>()
+        .join(" ");
+    AdapterSummary {
+        name: info.name.clone(),
+        backend: info.backend.to_string(),
+        device_type: format!("{:?}", info.device_type).to_lowercase(),
+        driver,
+    }
+}
+
+/// The instance of this process: backends from `WGPU_BACKEND` where it is set (wgpu's
+/// variable), else every backend wgpu was built with.
+fn instance() -> wgpu::Instance {
+    wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
+}
+
+/// Every adapter wgpu finds, best first as wgpu lists them.
+pub fn adapters() -> Vec<AdapterSummary> {
+    let instance = instance();
+    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+    pollster::block_on(instance.enumerate_adapters(backends))
+        .iter()
+        .map(|a| summary(&a.get_info()))
+        .collect()
+}
+
+/// A pipeline per shader configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+struct Key {
+    voxel: u32,
+    filter: u32,
+    mode: u32,
+    shaded: bool,
+    gradient_opacity: bool,
+    back_to_front: bool,
+}
+
+/// The voxels of the last volume rendered, on the device.
+struct Uploaded {
+    /// A clone of the volume (it shares the voxels), so that its storage stays alive and
+    /// the identity below cannot be reused by another volume.
+    volume: Volume,
+    buffer: Arc<wgpu::Buffer>,
+}
+
+/// The GPU renderer: a device, its pipelines, and the voxels of the last volume.
+pub struct Gpu {
+    adapter: AdapterSummary,
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    limits: wgpu::Limits,
+    layout: wgpu::BindGroupLayout,
+    pipelines: Mutex<HashMap<Key, Arc<wgpu::ComputePipeline>>>,
+    uploaded: Mutex<Option<Uploaded>>,
+}
+
+impl std::fmt::Debug for Gpu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Gpu").field("adapter", &self.adapter).finish_non_exhaustive()
+    }
+}
+
+impl Gpu {
+    /// Opens the best adapter wgpu finds (high performance first) and a device on it with
+    /// the adapter's own limits.
+    pub fn new() -> Result<Gpu, GpuError> {
+        pollster::block_on(Gpu::open())
+    }
+
+    async fn open() -> Result<Gpu, GpuError> {
+        let instance = instance();
+        let options = wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        };
+        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+        let adapter = instance
+            .request_adapter(&options)
+            .await
+            .map_err(|_| GpuError::NoAdapter { backends: format!("{backends:?}") })?;
+        let info = summary(&adapter.get_info());
+        let limits = adapter.limits();
+        let descriptor = wgpu::DeviceDescriptor {
+            label: Some("voxcast"),
+            required_limits: limits.clone(),
+            ..Default::default()
+        };
+        let (device, queue) = adapter
+            .request_device(&descriptor)
+            .await
+            .map_err(|e| GpuError::NoDevice { adapter: info.name.clone(), why: e.to_string() })?;
+        let layout = frame::bind_group_layout(&device);
+        Ok(Gpu {
+            adapter: info,
+            device,
+            queue,
+            limits,
+            layout,
+            pipelines: Mutex::new(HashMap::new()),
+            uploaded: Mutex::new(None),
+        })
+    }
+
+    /// The adapter in use.
+    pub fn adapter(&self) -> &AdapterSummary {
+        &self.adapter
+    }
+
+    /// Refuses, before any work, what the GPU backend does not render (in concepts).
+    pub fn check(settings: &RenderSettings, camera: &Camera) -> Result<(), GpuError> {
+        let _ = camera;
+        let refuse = |what: &str, feature: Option<Feature>| {
+            Err(GpuError::Unsupported { what: what.to_string(), feature })
+        };
+        let ray = match settings.strategy {
+            Strategy::RayCast(r) => r,
+            other => {
+                return refuse(&format!("the {} strategy (ray casting only)", other.name()), None)
+            }
+        };
+        if ray.traversal != Traversal::Uniform {
+            let what = format!("the {} traversal (uniform steps only)", ray.traversal);
+            return refuse(&what, Some(Feature::Traversal(ray.traversal)));
+        }
+        if ray.adaptive_step {
+            return refuse("the adaptive step", Some(Feature::AdaptiveStep));
+        }
+        if ray.bricks.is_some() {
+            return refuse("rendering by bricks", Some(Feature::Bricks));
+        }
+        match &settings.mode {
+            Mode::Dvr(Classification::PreIntegrated) => {
+                refuse("pre-integrated classification", Some(Feature::PreIntegration))
+            }
+            Mode::Dvr(Classification::TwoD(_)) => {
+                refuse("2D transfer functions", Some(Feature::TransferFunction2d))
+            }
+            Mode::Slice(_) => {
+                refuse("slice mode", Some(Feature::Mode(voxcast::render::ModeKind::Slice)))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Renders the frame, with what the GPU found besides the image (the first isosurface
+    /// hit of each pixel).
+    pub fn render_frame(&self, frame: &FrameContext<'_>) -> Result<GpuFrame, GpuError> {
+        Gpu::check(frame.settings, frame.camera)?;
+        frame::render(self, frame)
+    }
+
+    /// The volume's voxels on the device: uploaded once, kept while the same volume (or a
+    /// clone of it, which shares its voxels) is rendered.
+    fn voxels(&self, volume: &Volume) -> Result<Arc<wgpu::Buffer>, GpuError> {
+        let mut uploaded =
+            self.uploaded.lock().map_err(|_| GpuError::Device("a frame panicked".into()))?;
+        if let Some(u) = uploaded.as_ref() {
+            if same_voxels(&u.volume, volume) {
+                return Ok(u.buffer.clone());
+            }
+        }
+        *uploaded = None;
+        let buffer = Arc::new(frame::upload_voxels(self, volume)?);
+        *uploaded = Some(Uploaded { volume: volume.clone(), buffer: buffer.clone() });
+        Ok(buffer)
+    }
+
+    fn pipeline(&self, key: Key) -> Result<Arc<wgpu::ComputePipeline>, GpuError> {
+        let mut pipelines =
+            self.pipelines.lock().map_err(|_| GpuError::Device("a frame panicked".into()))?;
+        if let Some(p) = pipelines.get(&key) {
+            return Ok(p.clone());
+        }
+        let p = Arc::new(frame::pipeline(self, key)?);
+        pipelines.insert(key, p.clone());
+        Ok(p)
+    }
+}
+
+/// True when `a` and `b` hold the same voxels on the same grid.
+fn same_voxels(a: &Volume, b: &Volume) -> bool {
+    fn address(v: &Volume) -> (usize, usize) {
+        match v.data() {
+            VoxelData::U8(d) => (d.as_ptr() as usize, d.len()),
+            VoxelData::U16(d) => (d.as_ptr() as usize, d.len()),
+            VoxelData::I16(d) => (d.as_ptr() as usize, d.len()),
+            VoxelData::F32(d) => (d.as_ptr() as usize, d.len()),
+        }
+    }
+    a.voxel_type() == b.voxel_type() && a.geometry() == b.geometry() && address(a) == address(b)
+}
+
+impl Renderer for Gpu {
+    fn name(&self) -> &str {
+        "gpu"
+    }
+
+    fn supports(&self, settings: &RenderSettings, camera: &Camera) -> Result<(), Unsupported> {
+        voxcast::render::capability::check(settings.strategy.kind(), settings, Some(camera))?;
+        match Gpu::check(settings, camera) {
+            Err(GpuError::Unsupported { feature: Some(option), .. }) => {
+                Err(Unsupported { strategy: settings.strategy.kind(), option, with: None })
+            }
+            Err(_) => Err(Unsupported {
+                strategy: settings.strategy.kind(),
+                option: Feature::Mode(settings.mode.kind()),
+                with: None,
+            }),
+            Ok(()) => Ok(()),
+        }
+    }
+
+    fn render(&self, frame: &FrameContext<'_>) -> Result<(Image, RenderStats), RenderError> {
+        let f = self.render_frame(frame)?;
+        Ok((f.image, f.stats))
+    }
+}
