@@ -8,7 +8,8 @@
 #
 # Environment: VOXCAST (the voxcast binary; otherwise it is built with
 # `cargo build --release -p voxcast-cli`), VOXCAST_DATA (the data folder, default
-# ../shared/data), VTK_VENV (default bench/.venv), PYTHON (default python3).
+# ../shared/data), VTK_VENV (default bench/.venv), PYTHON (default python3),
+# COMPARE_VTK_ARGS (more arguments for compare_vtk.py; bench/gpu.sh passes the GPU ones).
 set -euo pipefail
 
 VTK_VERSION=9.7.2
@@ -49,7 +50,7 @@ done
 [[ "$frames" =~ ^[1-9][0-9]*$ ]] || die "--frames must be a whole number >= 1, not '$frames'"
 [[ "$rounds" =~ ^[1-9][0-9]*$ ]] || die "--rounds must be a whole number >= 1, not '$rounds'"
 for o in "${only[@]+"${only[@]}"}"; do
-    case "$o" in ml|tooth|walnut) ;; *) die "--only takes ml, tooth or walnut, not '$o'" ;; esac
+    case "$o" in ml|tooth|walnut|ml1024) ;; *) die "--only takes ml, tooth, walnut or ml1024, not '$o'" ;; esac
 done
 
 # 1. System libraries: the VTK wheel renders off screen through EGL with Mesa's software
@@ -107,5 +108,7 @@ export VTK_DEFAULT_OPENGL_WINDOW="${VTK_DEFAULT_OPENGL_WINDOW:-vtkEGLRenderWindo
 
 only_args=()
 for o in "${only[@]+"${only[@]}"}"; do only_args+=(--only "$o"); done
+read -r -a extra <<< "${COMPARE_VTK_ARGS:-}"
 exec "$venv/bin/python" "$here/compare_vtk.py" --voxcast "$voxcast" --data "$data" \
-    --threads "$threads" --frames "$frames" --rounds "$rounds" "${only_args[@]+"${only_args[@]}"}"
+    --threads "$threads" --frames "$frames" --rounds "$rounds" "${only_args[@]+"${only_args[@]}"}" \
+    "${extra[@]+"${extra[@]}"}"

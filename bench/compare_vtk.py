@@ -79,7 +79,24 @@ def datasets(data_dir):
             ["--dims", "128,96,114", "--type", "u16"],
             os.path.join(HERE, "tf/walnut.json"),
         ),
+        # bench/gpu.sh: a 1024^3 u16 volume (2 GiB) at 1024x1024; its TF is the ML one scaled
+        # to u16 values (written next to the volumes).
+        "ml1024": ("phantom:marschner-lobb:1024:u16", [], None),
     }
+
+
+# Image sizes of the datasets that do not take --size.
+SIZES = {"ml1024": "1024x1024"}
+
+
+def scaled_tf(src, dst, factor):
+    """Writes the TF `src` with every value multiplied by `factor`."""
+    with open(src, encoding="utf-8") as f:
+        tf = json.load(f)
+    for key in ("color", "opacity"):
+        tf[key] = [[p[0] * factor, *p[1:]] for p in tf[key]]
+    with open(dst, "w", encoding="utf-8") as f:
+        json.dump(tf, f)
 
 
 def scenes(names):
@@ -88,7 +105,7 @@ def scenes(names):
     for name in names:
         out.append((name, "dvr", "dvr", False))
         out.append((name, "dvr shaded", "dvr", True))
-        if name == "ml":
+        if name in ("ml", "ml1024"):
             out.append((name, "mip", "mip", False))
     return out
 
@@ -148,7 +165,11 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--frames", type=int, default=10)
     ap.add_argument("--rounds", type=int, default=1, help="alternating voxcast/VTK timing rounds")
-    ap.add_argument("--only", action="append", choices=["ml", "tooth", "walnut"], help="repeatable")
+    ap.add_argument("--only", action="append", choices=["ml", "tooth", "walnut", "ml1024"], help="repeatable")
+    ap.add_argument("--backend", choices=["cpu", "gpu", "auto"], default=None,
+                    help="voxcast's --backend (bench/gpu.sh: gpu)")
+    ap.add_argument("--vtk-mapper", choices=["fixed-point", "gpu"], default="fixed-point",
+                    help="VTK's mapper (bench/gpu.sh: gpu, vtkGPUVolumeRayCastMapper)")
     ap.add_argument("--size", default="512x512")
     ap.add_argument("--step", default="0.5")
     ap.add_argument("--azimuth", default="30")
@@ -187,6 +208,10 @@ def main():
     os.makedirs(run_dir, exist_ok=True)
     work = os.path.join(args.results, "volumes")
     os.makedirs(work, exist_ok=True)
+    if "ml1024" in chosen:
+        tf1024 = os.path.join(work, "ml1024-tf.json")
+        scaled_tf(os.path.join(ROOT, "examples/tf/marschner-lobb.json"), tf1024, 65535.0 / 255.0)
+        table["ml1024"] = (table["ml1024"][0], table["ml1024"][1], tf1024)
 
     vox_version = run([args.voxcast, "--version"], "voxcast --version").strip()
     view = ["--azimuth", args.azimuth, "--elevation", args.elevation, "--size", args.size, "--step", args.step]
@@ -213,9 +238,14 @@ def main():
         vtk_png = os.path.join(run_dir, f"{tag}-vtk.png")
         diff_png = os.path.join(run_dir, f"{tag}-diff8x.png")
 
+        size = SIZES.get(name, args.size)
+        view = ["--azimuth", args.azimuth, "--elevation", args.elevation, "--size", size, "--step", args.step]
         scene = [nrrd, *view, "--ert", f"{VTK_ERT:.6f}"]
+        if args.backend:
+            scene += ["--backend", args.backend]
         vtk_scene = ["--volume", nrrd, "--expect", info_path, "--azimuth", args.azimuth,
-                     "--elevation", args.elevation, "--size", args.size, "--step", args.step]
+                     "--elevation", args.elevation, "--size", size, "--step", args.step,
+                     "--mapper", args.vtk_mapper]
         if mode == "mip":
             scene += ["--mode", "mip"]
             vtk_scene += ["--mode", "mip"]
@@ -250,7 +280,7 @@ def main():
             "scene": name,
             "mode": label,
             "vtk_ms": statistics.median(vtk_medians),
-            "vtk_mapper_ms": statistics.median(mapper_medians),
+            "vtk_mapper_ms": statistics.median(mapper_medians) if None not in mapper_medians else None,
             "voxcast_ms": statistics.median(vox_medians),
             "ratio": statistics.median(vtk_medians) / statistics.median(vox_medians),
             "vtk_round_ms": vtk_medians,

@@ -208,6 +208,13 @@ def main():
     ap.add_argument("--threads", type=int, default=0, help="0: VTK's default (all cores)")
     ap.add_argument("--frames", type=int, default=10, help="timed frames after one warm-up")
     ap.add_argument("--png", help="write the last frame here")
+    ap.add_argument(
+        "--mapper",
+        choices=["fixed-point", "gpu"],
+        default="fixed-point",
+        help="vtkFixedPointVolumeRayCastMapper (CPU, the default) or vtkGPUVolumeRayCastMapper "
+        "(OpenGL; bench/gpu.sh)",
+    )
     args = ap.parse_args()
 
     if args.frames < 1:
@@ -277,19 +284,29 @@ def main():
     else:
         prop.ShadeOff()
 
-    mapper = vtk.vtkFixedPointVolumeRayCastMapper()
-    mapper.SetInputConnection(reader.GetOutputPort())
-    mapper.SetAutoAdjustSampleDistances(0)
-    mapper.SetLockSampleDistanceToInputSpacing(0)
-    mapper.SetSampleDistance(args.step * min_spacing)
-    mapper.SetInteractiveSampleDistance(args.step * min_spacing)
-    mapper.SetImageSampleDistance(1.0)
-    mapper.SetIntermixIntersectingGeometry(0)
+    if args.mapper == "gpu":
+        # The OpenGL ray caster (vtkOpenGLGPUVolumeRayCastMapper behind the factory): the
+        # same fixed sample distance, no automatic adjustment, full-resolution image.
+        mapper = vtk.vtkGPUVolumeRayCastMapper()
+        mapper.SetInputConnection(reader.GetOutputPort())
+        mapper.SetAutoAdjustSampleDistances(0)
+        mapper.SetLockSampleDistanceToInputSpacing(0)
+        mapper.SetSampleDistance(args.step * min_spacing)
+        mapper.SetImageSampleDistance(1.0)
+    else:
+        mapper = vtk.vtkFixedPointVolumeRayCastMapper()
+        mapper.SetInputConnection(reader.GetOutputPort())
+        mapper.SetAutoAdjustSampleDistances(0)
+        mapper.SetLockSampleDistanceToInputSpacing(0)
+        mapper.SetSampleDistance(args.step * min_spacing)
+        mapper.SetInteractiveSampleDistance(args.step * min_spacing)
+        mapper.SetImageSampleDistance(1.0)
+        mapper.SetIntermixIntersectingGeometry(0)
     if args.mode == "mip":
         mapper.SetBlendModeToMaximumIntensity()
     else:
         mapper.SetBlendModeToComposite()
-    if args.threads > 0:
+    if args.threads > 0 and args.mapper != "gpu":
         mapper.SetNumberOfThreads(args.threads)
 
     volume = vtk.vtkVolume()
@@ -338,7 +355,8 @@ def main():
         win.Render()
         win.WaitForCompletion()
         times.append((time.perf_counter() - start) * 1e3)
-        mapper_times.append(mapper.GetTimeToDraw() * 1e3)
+        if hasattr(mapper, "GetTimeToDraw"):
+            mapper_times.append(mapper.GetTimeToDraw() * 1e3)
 
     if args.png:
         grab = vtk.vtkWindowToImageFilter()
@@ -352,15 +370,15 @@ def main():
         writer.Write()
 
     out = {
-        "renderer": "vtkFixedPointVolumeRayCastMapper",
+        "renderer": mapper.GetClassName(),
         "vtk_version": vtk.vtkVersion.GetVTKVersion(),
         "window_class": win.GetClassName(),
         "median_ms": statistics.median(times),
         "min_ms": min(times),
-        "mapper_median_ms": statistics.median(mapper_times),
+        "mapper_median_ms": statistics.median(mapper_times) if mapper_times else None,
         "times_ms": times,
         "frames": args.frames,
-        "threads": mapper.GetNumberOfThreads(),
+        "threads": mapper.GetNumberOfThreads() if args.mapper != "gpu" else 0,
         "width": size[0],
         "height": size[1],
         "sample_distance": mapper.GetSampleDistance(),

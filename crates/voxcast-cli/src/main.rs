@@ -9,6 +9,7 @@ macro_rules! outln {
     }};
 }
 
+mod backend;
 mod commands;
 #[cfg(feature = "mpi")]
 mod distributed;

@@ -282,8 +282,17 @@ impl Gpu {
 
     /// Renders the frame, with what the GPU found besides the image (the first isosurface
     /// hit of each pixel).
+    /// The settings are validated against the volume first, as [`render_with`] does; a
+    /// frame cancelled before its dispatch stops with [`RenderError::Cancelled`] (once
+    /// dispatched, it runs to its end).
+    ///
+    /// [`render_with`]: voxcast::render::render_with
     pub fn render_frame(&self, frame: &FrameContext<'_>) -> Result<GpuFrame, GpuError> {
+        frame.settings.validate_for(frame.volume)?;
         Gpu::check(frame.settings, frame.camera)?;
+        if frame.cancelled() {
+            return Err(RenderError::Cancelled.into());
+        }
         frame::render(self, frame)
     }
 
@@ -335,16 +344,13 @@ impl Renderer for Gpu {
 
     fn supports(&self, settings: &RenderSettings, camera: &Camera) -> Result<(), Unsupported> {
         voxcast::render::capability::check(settings.strategy.kind(), settings, Some(camera))?;
+        // A refusal without a feature of its own (another strategy) comes from `render`, in
+        // the GPU backend's words.
         match Gpu::check(settings, camera) {
             Err(GpuError::Unsupported { feature: Some(option), .. }) => {
                 Err(Unsupported { strategy: settings.strategy.kind(), option, with: None })
             }
-            Err(_) => Err(Unsupported {
-                strategy: settings.strategy.kind(),
-                option: Feature::Mode(settings.mode.kind()),
-                with: None,
-            }),
-            Ok(()) => Ok(()),
+            _ => Ok(()),
         }
     }
 

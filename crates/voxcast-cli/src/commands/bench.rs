@@ -14,6 +14,7 @@ use voxcast::{Image, TransferFunction, Volume};
 use voxcast_scene::Scene;
 
 use super::with_threads;
+use crate::backend::{Backend, Chosen};
 use crate::scene::{cli, load, open_volume};
 
 /// Arguments of `voxcast bench`.
@@ -35,6 +36,9 @@ pub struct BenchCommand {
     pub(crate) json: bool,
     #[command(flatten)]
     pub(crate) across: super::Across,
+    /// Renderer: cpu, gpu (wgpu; an error without an adapter), auto (the GPU where found and supported, else the CPU)
+    #[arg(long, value_enum, default_value_t = Backend::Cpu)]
+    pub(crate) backend: Backend,
 }
 
 impl BenchCommand {
@@ -57,8 +61,10 @@ impl BenchCommand {
         let (settings, camera, tf) = (frame.settings, frame.camera, frame.transfer);
         let threads = self.threads;
         let frames = self.frames;
+        let chosen = self.backend.choose(&settings, &camera)?;
+        let backend = chosen.name();
         let (times, setup_ms, stats, pool_threads) = with_threads(threads, || {
-            let (prepared, setup_ms) = Prepared::new(&volume, &camera, &tf, &settings)?;
+            let (prepared, setup_ms) = Prepared::new(&volume, &camera, &tf, &settings, &chosen)?;
             let (_, stats) = prepared.frame(&volume, &camera, &tf, &settings)?;
             let mut times = Vec::with_capacity(frames);
             let bar = crate::progress::Progress::bar(frames as u64, "frames");
@@ -100,6 +106,7 @@ impl BenchCommand {
                 "samples_skipped": stats.skipped,
                 "skipped_share": skipped,
                 "setup_ms": setup_ms,
+                "backend": backend,
                 "strategy": settings.strategy.name(),
                 "traversal": settings.strategy.ray_casting().map(|r| r.traversal.to_string()),
                 "empty_space_skipping": settings.strategy.ray_casting().map(|r| r.empty_space_skipping),
@@ -110,8 +117,13 @@ impl BenchCommand {
             });
             outln!("{}", serde_json::to_string_pretty(&out)?);
         } else {
+            let on = if backend == "cpu" {
+                format!("{pool_threads} thread(s)")
+            } else {
+                format!("the {backend}")
+            };
             outln!(
-                "{}x{} on {pool_threads} thread(s), {frames} frames: median {median:.2} ms, min {min:.2} ms, {} samples/frame, {:.1} Msamples/s, {:.1} % of rays terminated early, {:.1} % of sample positions skipped",
+                "{}x{} on {on}, {frames} frames: median {median:.2} ms, min {min:.2} ms, {} samples/frame, {:.1} Msamples/s, {:.1} % of rays terminated early, {:.1} % of sample positions skipped",
                 camera.width(),
                 camera.height(),
                 stats.samples,
@@ -136,6 +148,9 @@ impl BenchCommand {
 /// them; its time is reported apart.
 enum Prepared<'a> {
     Each,
+    /// Frames on another backend (the GPU: it keeps the voxels it uploaded on the warm-up
+    /// frame).
+    Backend(&'a Chosen),
     ShearWarp(Box<ClassifiedVolume<'a>>),
     Fourier(Box<FourierVolume>),
 }
@@ -147,7 +162,11 @@ impl<'a> Prepared<'a> {
         camera: &Camera,
         tf: &TransferFunction,
         settings: &RenderSettings,
+        chosen: &'a Chosen,
     ) -> Result<(Prepared<'a>, Option<f64>), RenderError> {
+        if !matches!(chosen, Chosen::Cpu) {
+            return Ok((Prepared::Backend(chosen), None));
+        }
         let start = Instant::now();
         let prepared = match settings.strategy {
             Strategy::ShearWarp => {
@@ -185,6 +204,7 @@ impl<'a> Prepared<'a> {
     ) -> Result<(Image, RenderStats), RenderError> {
         match self {
             Prepared::Each => voxcast::render(volume, camera, tf, settings),
+            Prepared::Backend(chosen) => chosen.frame(volume, camera, tf, settings),
             Prepared::ShearWarp(classified) => classified.render(camera, settings),
             Prepared::Fourier(fourier) => fourier.project(camera, tf, settings),
         }

@@ -14,6 +14,7 @@ use voxcast_io::png::{write_png, BitDepth};
 use voxcast_scene::{Scene, Size};
 
 use super::with_threads;
+use crate::backend::{Backend, Chosen};
 use crate::label::{draw_label, LABEL_HEIGHT};
 use crate::scene::{cli, load, open_volume};
 
@@ -48,6 +49,9 @@ pub struct CompareCommand {
     /// makes X-ray projections, so its panel renders (and compares) the average mode
     #[arg(long)]
     strategies: bool,
+    /// Renderer of the panels: cpu, gpu (wgpu; an error without an adapter; a panel the GPU does not render, such as slice, is drawn on the CPU and labelled so), auto (the GPU where found, else the CPU)
+    #[arg(long, value_enum, default_value_t = Backend::Cpu)]
+    backend: Backend,
 }
 
 impl CompareCommand {
@@ -65,6 +69,7 @@ impl CompareCommand {
         if base.size.is_none() && base.view.is_none() {
             base.size = Some(Size(256, 256));
         }
+        let (renderer, cpu) = (self.backend.open()?, Chosen::Cpu);
         let mut panels = Vec::with_capacity(PANELS.len());
         for mode in PANELS {
             let scene = panel_scene(&base, mode, middle);
@@ -73,11 +78,22 @@ impl CompareCommand {
                 .map_err(cli)
                 .with_context(|| format!("{mode} panel"))?;
             let (settings, camera, tf) = (&frame.settings, &frame.camera, &frame.transfer);
+            // A panel the GPU does not render is drawn on the CPU, and its label says so.
+            let on = match renderer.supports(settings, camera) {
+                Ok(()) => &renderer,
+                Err(why) => {
+                    eprintln!("voxcast: the {mode} panel on the CPU: {why}");
+                    &cpu
+                }
+            };
             let start = Instant::now();
-            let (image, _) =
-                with_threads(self.threads, || voxcast::render(&volume, camera, tf, settings))??;
+            let (image, _) = on.render(&volume, camera, tf, settings, self.threads)?;
             let ms = start.elapsed().as_secs_f64() * 1e3;
-            panels.push((image, format!("{mode}  {ms:.1} ms")));
+            let label = match (self.backend, on.name()) {
+                (Backend::Cpu, _) => format!("{mode}  {ms:.1} ms"),
+                (_, name) => format!("{mode}  {ms:.1} ms ({name})"),
+            };
+            panels.push((image, label));
         }
         let sheet = assemble(&panels);
         write_png(&sheet, &self.output, BitDepth::Eight, false)?;
@@ -91,6 +107,9 @@ impl CompareCommand {
         let mut base = load(&self.scene, self.scene_file.as_deref())?;
         if base.strategy.is_some() {
             anyhow::bail!("--strategies renders every strategy; leave out --strategy");
+        }
+        if self.backend != Backend::Cpu {
+            anyhow::bail!("--strategies compares the CPU's strategies; leave out --backend");
         }
         let volume = open_volume(&base)?;
         crate::scene::warn_preset(&base, &volume.value_range());

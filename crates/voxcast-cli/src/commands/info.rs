@@ -20,11 +20,20 @@ pub struct InfoCommand {
     /// Inputs whose voxels take more are read in a stream (raw), never whole [default: half of the available memory]
     #[arg(long, value_parser = crate::large::parse_size)]
     memory_limit: Option<u64>,
+    /// List the renderers this machine has (the CPU, and each GPU adapter wgpu finds), then exit
+    #[arg(long)]
+    backends: bool,
 }
 
 impl InfoCommand {
     /// Prints the summary.
     pub fn run(mut self) -> Result<()> {
+        if self.backends {
+            for line in crate::backend::report() {
+                outln!("{line}");
+            }
+            return Ok(());
+        }
         if self.list_dicom_series()? {
             return Ok(());
         }

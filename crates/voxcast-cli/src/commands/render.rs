@@ -10,6 +10,7 @@ use voxcast_io::png::{write_png, BitDepth};
 use voxcast_scene::Scene;
 
 use super::with_threads;
+use crate::backend::Backend;
 use crate::scene::{cli, load};
 
 /// Arguments of `voxcast render`.
@@ -37,6 +38,9 @@ pub struct RenderCommand {
     memory_limit: Option<u64>,
     #[command(flatten)]
     pub(crate) across: super::Across,
+    /// Renderer: cpu, gpu (wgpu; an error without an adapter), auto (the GPU where found and supported, else the CPU)
+    #[arg(long, value_enum, default_value_t = Backend::Cpu)]
+    pub(crate) backend: Backend,
 }
 
 impl RenderCommand {
@@ -50,6 +54,7 @@ impl RenderCommand {
         let scene = crate::levels::resolve(&scene, pyramid.as_ref())?;
         if let Some(p) = pyramid.as_mut() {
             let volume = if crate::levels::oversized(&scene, p, limit)? {
+                self.backend.in_memory_only("this level is rendered brick by brick")?;
                 // Bricks and their ghosts share chunks: a quarter of the limit keeps them,
                 // where it holds the 27 chunks a brick's read may hold at once.
                 let chunk = crate::levels::selected(&scene, p)?.chunk_bytes();
@@ -71,6 +76,7 @@ impl RenderCommand {
             return self.render_in_memory(scene, &volume, pin.as_ref());
         }
         if let Some(file) = crate::large::oversized(&scene, limit)? {
+            self.backend.in_memory_only("this volume is rendered brick by brick")?;
             let (image, _stats, explicit) =
                 with_threads(self.threads, || crate::large::render(&scene, &file, limit, None))??;
             let alpha = scene.background == Some(Background::Transparent);
@@ -94,10 +100,10 @@ impl RenderCommand {
             frame.transfer = voxcast::render::lod::pinned_transfer(frame.transfer, finest);
         }
         let (settings, camera, tf) = (&frame.settings, &frame.camera, &frame.transfer);
+        let renderer = self.backend.choose(settings, camera)?;
         // The library counts no pixels for us: a spinner (after a second, on a terminal).
         let spinner = crate::progress::Progress::spinner("rendering");
-        let (image, _stats) =
-            with_threads(self.threads, || voxcast::render(volume, camera, tf, settings))??;
+        let (image, _stats) = renderer.render(volume, camera, tf, settings, self.threads)?;
         drop(spinner);
         let alpha = settings.background == Background::Transparent;
         let explicit = match &self.save_scene {

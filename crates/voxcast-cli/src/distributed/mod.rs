@@ -133,6 +133,7 @@ fn timed_frame(
 /// `voxcast render` across the ranks: rank 0 writes the PNG (and the rank statistics
 /// where `--rank-stats` asks for them).
 fn render(world: &SimpleCommunicator, c: RenderCommand) -> Result<(), Failure> {
+    agree(world, c.backend.on_the_cpu_across_processes())?;
     let algorithm = c.across.compositing.unwrap_or_default();
     let (p, pool) = prepared(world, &c.scene, c.scene_file.as_deref(), c.threads)?;
     let (image, timing, stats) = timed_frame(world, &p, algorithm, &pool)?;
@@ -198,6 +199,7 @@ fn render(world: &SimpleCommunicator, c: RenderCommand) -> Result<(), Failure> {
 /// `voxcast bench` across the ranks: per frame the slowest rank's render time, the
 /// slowest rank's compositing time, and the bytes each rank sent; rank 0 prints.
 fn bench(world: &SimpleCommunicator, c: BenchCommand) -> Result<(), Failure> {
+    agree(world, c.backend.on_the_cpu_across_processes())?;
     let frames = c.frames;
     agree(
         world,
