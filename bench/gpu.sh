@@ -8,7 +8,8 @@
 #
 #   bench/gpu.sh [--frames N] [--rounds N] [--only ml|tooth|walnut|ml1024]...
 #
-# Environment: as bench/compare-vtk.sh (VOXCAST, VOXCAST_DATA, VTK_VENV, PYTHON);
+# Environment: as bench/compare-vtk.sh (VOXCAST, VOXCAST_DATA, VTK_VENV, PYTHON,
+# COMPARE_VTK_ARGS: more arguments for compare_vtk.py, e.g. "--size 256x256 --results DIR");
 # GPU_BENCH_ANY_ADAPTER=1 runs it on whatever adapter voxcast finds (lavapipe: a dry run of
 # the script with small scenes, e.g. --only ml --frames 1; its figures mean nothing).
 # Not run in CI and not on a machine without an NVIDIA GPU (it says so and exits 2).
@@ -58,5 +59,5 @@ for a in "${args[@]+"${args[@]}"}"; do [[ "$a" == --only* ]] && have_only=1; don
 if [[ $have_only -eq 0 ]]; then
     args+=(--only ml --only tooth --only walnut --only ml1024)
 fi
-COMPARE_VTK_ARGS="--backend gpu --vtk-mapper gpu --target-ratio 1.0" \
+COMPARE_VTK_ARGS="--backend gpu --vtk-mapper gpu --target-ratio 1.0 ${COMPARE_VTK_ARGS:-}" \
     exec "$here/compare-vtk.sh" "${args[@]}"
