@@ -322,6 +322,8 @@ def main():
         "voxcast_ert": VTK_ERT,
         "vtk": vtk_info["vtk_version"],
         "vtk_window": vtk_info["window_class"],
+        "vtk_mapper": vtk_info["renderer"],
+        "voxcast_backend": args.backend or "cpu",
         "python": platform.python_version(),
         "machine": f"{platform.machine()}, {os.cpu_count()} logical CPUs",
         "cpu": cpu_name(),
@@ -331,7 +333,7 @@ def main():
     missed = [f"{r['scene']} {r['mode']}" for r in rows if r["verdict"] != "ok"]
     summary = (f"targets (VTK/voxcast >= {args.target_ratio:g}x, mean|d| <= {args.max_mean_diff:g} levels): "
                + ("all scenes meet them" if not missed else f"missed by {len(missed)} of {len(rows)}: " + "; ".join(missed)))
-    print(f"voxcast ({vox_version}) vs VTK {meta['vtk']} vtkFixedPointVolumeRayCastMapper; "
+    print(f"voxcast ({vox_version}, backend {meta['voxcast_backend']}) vs VTK {meta['vtk']} {meta['vtk_mapper']}; "
           f"{args.threads} thread(s), {args.size}, step {args.step} voxel, azimuth {args.azimuth}, "
           f"elevation {args.elevation}; median of {args.frames} frames after one warm-up"
           + (f", median of {args.rounds} alternating rounds" if args.rounds > 1 else ""))
@@ -346,7 +348,8 @@ def main():
         f.write(f"# voxcast vs VTK {meta['vtk']} ({stamp})\n\n")
         f.write(f"{args.threads} thread(s), {args.size}, step {args.step} voxel, azimuth {args.azimuth}, "
                 f"elevation {args.elevation}, median of {args.frames} frames after one warm-up "
-                f"({args.rounds} round(s)); {meta['cpu']}; {vox_version}; voxcast --ert {VTK_ERT:.6f}\n\n")
+                f"({args.rounds} round(s)); {meta['cpu']}; {vox_version} (backend {meta['voxcast_backend']}); "
+                f"VTK {meta['vtk_mapper']}; voxcast --ert {VTK_ERT:.6f}\n\n")
         f.write("| scene | mode | VTK ms | voxcast ms | VTK/voxcast | mean abs diff | max abs diff | mean signed | >8 levels % | verdict |\n")
         f.write("|---|---|---:|---:|---:|---:|---:|---:|---:|---|\n")
         for r in rows:
