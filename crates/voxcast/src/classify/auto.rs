@@ -44,7 +44,7 @@ pub fn auto_transfer(summary: &ValueSummary) -> TransferFunction {
     let range = ValueRange { min: h.min, max: h.max, mean: 0.5 * (h.min + h.max) };
     let grey = || preset("grey", &range).expect("the grey preset fits every range");
     let n = h.counts.len();
-    if !(h.max > h.min) || n < 3 {
+    if h.max.partial_cmp(&h.min) != Some(std::cmp::Ordering::Greater) || n < 3 {
         return grey();
     }
     let background = quantile_bin(&summary.border, BORDER_QUANTILE).unwrap_or(0);
