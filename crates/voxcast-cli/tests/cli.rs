@@ -288,7 +288,8 @@ fn every_mode_renders_and_compare_makes_a_sheet() {
         &["--mode", "iso", "--iso", "10:#ff8800:0.5", "--iso", "6"],
         &["--mode", "slice", "--slice-normal", "0,1,1"],
         &["--mode", "dvr", "--preintegrated"],
-        &["--crop", "2,20,0,31,4,31", "--clip-plane", "16,16,16,1,0,0"],
+        // The grey ramp: `auto` shows the sphere field's far corners, which the crop removes.
+        &["--crop", "2,20,0,31,4,31", "--clip-plane", "16,16,16,1,0,0", "--preset", "grey"],
     ] {
         ok(&voxcast(&[&base[..], extra, &["-o", o]].concat()));
         let (_, pixels) = read_png(Path::new(o));

@@ -255,7 +255,14 @@ fn header_formats_render_out_of_core_and_compressed_ones_are_refused() {
         "NDims = 3\nDimSize = 48 48 48\nElementSpacing = 1 1 1\nElementType = MET_USHORT\nElementDataFile = ml.raw\n",
     )
     .unwrap();
+    // One space and one transfer function for all: the files carry a patient space (their
+    // default orbit starts from anterior) and a volume read brick by brick has no histogram
+    // for `auto`.
     let common = [
+        "--space",
+        "ras",
+        "--preset",
+        "grey",
         "--shading",
         "on",
         "--azimuth",

@@ -68,6 +68,9 @@ fn auto_reads_at_least_four_times_fewer_bytes_at_a_small_size() {
             level,
             "--size",
             "48x48",
+            // One transfer function for every level (`auto` is each level's own histogram's).
+            "--preset",
+            "grey",
             "-o",
             out_png.to_str().unwrap(),
         ]);
@@ -89,6 +92,8 @@ fn auto_reads_at_least_four_times_fewer_bytes_at_a_small_size() {
         &level,
         "--size",
         "48x48",
+        "--preset",
+        "grey",
         "-o",
         explicit.to_str().unwrap(),
     ]));

@@ -230,7 +230,7 @@ async function main() {
     await page.mouse.dblclick(box.x + 100, box.y + 100);
     await idle(page);
     const reset = await page.evaluate(() => ({ zoom: window.voxcast.state.zoom, azimuth: window.voxcast.state.azimuth }));
-    check('wheel zooms and double-click resets', zoom > 1 && reset.zoom === 1 && reset.azimuth === 0, { zoom, reset });
+    check('wheel zooms and double-click resets to the opening orbit (azimuth 30)', zoom > 1 && reset.zoom === 1 && reset.azimuth === 30, { zoom, reset });
     results.pageHeight = await page.evaluate(() => document.body.scrollHeight);
     const hash = await page.evaluate(() => location.hash.length);
     check('the URL carries the state', hash > 20, { hashLength: hash });
