@@ -78,8 +78,7 @@ async fn expect(addr: SocketAddr, body: serde_json::Value, allowed: &[u16], tall
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_minute_of_mixed_traffic_answers_every_request_and_memory_stays_flat() {
-    let limits =
-        Limits { render_timeout: TIMEOUT, max_samples_per_frame: 40_000_000, ..Limits::default() };
+    let limits = Limits { render_timeout: TIMEOUT, ..Limits::default() };
     let s = start("phantom:marschner-lobb:64:u8", None, limits).await;
     let addr = s.addr;
     let start_rss = rss_mib().unwrap_or(0.0);
@@ -114,13 +113,16 @@ async fn a_minute_of_mixed_traffic_answers_every_request_and_memory_stays_flat()
             }
         }));
     }
-    // A client whose shaded frames (under the budget) run past the timeout.
+    // A client whose shaded frames (under the budget: 600² rays × 1109 samples at most)
+    // run past the timeout on any machine: ≈ 10⁸ samples, every one taken (the grey ramp,
+    // no empty-space skipping), where the ray caster takes ≈ 6·10⁷ a second on two cores.
     let t = tally.clone();
     tasks.push(tokio::spawn(async move {
         let mut seq = 0;
         while running() {
             seq += 1;
-            let scene = json!({"size": "300x300", "step": 0.25, "ert": 1.0, "shading": true});
+            let scene = json!({"size": "600x600", "step": 0.1, "ert": 1.0, "shading": true,
+                               "preset": "grey", "empty_space_skipping": false});
             let body = json!({"scene": scene, "client": "heavy", "seq": seq});
             expect(addr, body, &[200, 503], &t).await;
         }
