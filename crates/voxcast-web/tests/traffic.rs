@@ -122,7 +122,7 @@ async fn a_minute_of_mixed_traffic_answers_every_request_and_memory_stays_flat()
         while running() {
             seq += 1;
             let scene = json!({"size": "600x600", "step": 0.1, "ert": 1.0, "shading": true,
-                               "preset": "grey", "empty_space_skipping": false});
+                               "preset": "grey", "empty-space-skipping": false});
             let body = json!({"scene": scene, "client": "heavy", "seq": seq});
             expect(addr, body, &[200, 503], &t).await;
         }
