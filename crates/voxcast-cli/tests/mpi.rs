@@ -110,6 +110,8 @@ fn every_rank_count_and_algorithm_gives_the_one_process_image() {
             "dvr shaded perspective",
             ml.clone(),
             vec![
+                "--preset",
+                "grey",
                 "--shading",
                 "on",
                 "--projection",
@@ -166,7 +168,18 @@ fn every_rank_count_and_algorithm_gives_the_one_process_image() {
         (
             "dvr",
             raw.clone(),
-            vec!["--azimuth", "160", "--elevation", "10", "--projection", "perspective"],
+            // DVR pinned to the grey preset: across processes no rank holds the histogram
+            // that the one-process default (`auto`) is derived from.
+            vec![
+                "--azimuth",
+                "160",
+                "--elevation",
+                "10",
+                "--projection",
+                "perspective",
+                "--preset",
+                "grey",
+            ],
         ),
     ];
     let mut runs = 0;
