@@ -183,16 +183,6 @@ pub(super) fn upload_voxels(gpu: &Gpu, volume: &Volume) -> Result<wgpu::Buffer, 
     Ok(buffer)
 }
 
-/// A per-pixel fraction in [0, 1) from a hash of the pixel (SplitMix64): the CPU ray
-/// caster's jitter (`raycast.rs`), bit for bit.
-fn jitter_fraction(x: usize, y: usize) -> f64 {
-    let mut z = ((x as u64) << 32 ^ y as u64).wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^= z >> 31;
-    (z >> 11) as f64 / (1u64 << 53) as f64
-}
-
 /// Every pixel's ray on the CPU's lattice.
 fn rays(frame: &FrameContext<'_>) -> Vec<RayIn> {
     let camera = frame.camera;
@@ -203,7 +193,7 @@ fn rays(frame: &FrameContext<'_>) -> Vec<RayIn> {
     rays.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
         for (x, out) in row.iter_mut().enumerate() {
             let ray = camera.ray(x, y);
-            let offset = if jitter { jitter_fraction(x, y) } else { 0.0 };
+            let offset = if jitter { voxcast::render::raycast::jitter_fraction(x, y) } else { 0.0 };
             let light = (-ray.dir.as_vec3()).extend(0.0).to_array();
             *out = match space.clip_offset(&ray, offset) {
                 Some(s) => RayIn {

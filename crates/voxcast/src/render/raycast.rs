@@ -688,8 +688,9 @@ struct Ordered<'a> {
 }
 
 /// A per-pixel fraction in [0, 1) from a hash of the pixel (SplitMix64), so jittered images
-/// do not depend on the thread count.
-fn jitter_fraction(x: usize, y: usize) -> f64 {
+/// do not depend on the thread count. Public so that other renderers (the GPU's) jitter
+/// the same lattice bit for bit.
+pub fn jitter_fraction(x: usize, y: usize) -> f64 {
     let mut z = ((x as u64) << 32 ^ y as u64).wrapping_add(0x9e37_79b9_7f4a_7c15);
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
