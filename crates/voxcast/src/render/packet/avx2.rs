@@ -665,15 +665,20 @@ unsafe fn composite<L: Lanes>(
     }
     let entry = _mm256_cvttps_epi32(xl);
     let frac = _mm256_sub_ps(xl, _mm256_cvtepi32_ps(entry));
+    // Each lane's two entries in one 64-bit element: half the gathered elements.
+    let (entry_lo, entry_hi) =
+        (_mm256_castsi256_si128(entry), _mm256_extracti128_si256::<1>(entry));
     let channel = |c: usize| {
         let table = lut.channels[c].as_ptr();
         // SAFETY: entry is in 0 ..= last and each channel holds last + 2 entries (the last
-        // repeated), so entry + 1 is inside too.
-        unsafe {
-            let a = _mm256_i32gather_ps::<4>(table, entry);
-            let b = _mm256_i32gather_ps::<4>(table.add(1), entry);
-            lerp(a, b, frac)
-        }
+        // repeated), so the pair entry, entry + 1 that each 64-bit element reads is inside.
+        let (a, b) = unsafe {
+            adjacent_pairs(
+                _mm256_i32gather_epi64::<4>(table.cast(), entry_lo),
+                _mm256_i32gather_epi64::<4>(table.cast(), entry_hi),
+            )
+        };
+        lerp(a, b, frac)
     };
     let opacity = channel(3);
     let visible =
@@ -730,6 +735,20 @@ unsafe fn composite<L: Lanes>(
         *acc = _mm256_add_ps(*acc, _mm256_mul_ps(w, c));
     }
     *alpha = _mm256_add_ps(*alpha, w);
+}
+
+/// Two table entries per lane from two 64-bit gathers (lanes 0–3, then 4–7), each element
+/// the pair `(t[e], t[e + 1])`: the first entries of the eight lanes, then the second.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn adjacent_pairs(lo: I, hi: I) -> (F, F) {
+    let (lo, hi) = (_mm256_castsi256_ps(lo), _mm256_castsi256_ps(hi));
+    // Within each 128-bit half: [lo₀ lo₁ hi₀ hi₁]; then the 64-bit blocks in order 0 2 1 3.
+    let first = _mm256_shuffle_ps::<0b10_00_10_00>(lo, hi);
+    let second = _mm256_shuffle_ps::<0b11_01_11_01>(lo, hi);
+    let order =
+        |v: F| _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(v)));
+    (order(first), order(second))
 }
 
 /// Trilinear::value lane by lane at `p`.
