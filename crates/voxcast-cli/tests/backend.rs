@@ -163,3 +163,125 @@ fn compare_and_bench_take_the_backend() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("the slice panel on the CPU"), "{err}");
 }
+
+/// A `voxcast serve` child, killed when dropped.
+struct Serving {
+    child: std::process::Child,
+    addr: String,
+}
+
+impl Drop for Serving {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Starts `voxcast serve` on a free port (the drivers hidden where `hide`), and waits for the
+/// line saying where it listens.
+fn serve(args: &[&str], hide: bool) -> Serving {
+    use std::io::BufRead;
+    let mut command = Command::new(env!("CARGO_BIN_EXE_voxcast"));
+    command.args(["serve", "phantom:marschner-lobb:16", "--port", "0"]).args(args);
+    if hide {
+        command
+            .env("WGPU_BACKEND", "vulkan")
+            .env("VK_ICD_FILENAMES", "/nonexistent.json")
+            .env("VK_DRIVER_FILES", "/nonexistent.json");
+    }
+    let mut child = command
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run voxcast serve");
+    let stdout = child.stdout.take().expect("stdout");
+    let mut line = String::new();
+    std::io::BufReader::new(stdout).read_line(&mut line).expect("reads stdout");
+    let addr = line
+        .trim()
+        .strip_prefix("voxcast viewer: open http://")
+        .and_then(|a| a.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("not the viewer's address: {line:?}"))
+        .to_string();
+    Serving { child, addr }
+}
+
+/// One HTTP/1.1 request on a fresh connection: the status, the header block, the body.
+fn http(addr: &str, method: &str, path: &str, body: &str) -> (u16, String, Vec<u8>) {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).expect("connects");
+    s.set_read_timeout(Some(std::time::Duration::from_secs(60))).expect("timeout");
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    )
+    .expect("writes");
+    let mut raw = Vec::new();
+    s.read_to_end(&mut raw).expect("reads");
+    let split = raw.windows(4).position(|w| w == b"\r\n\r\n").expect("headers");
+    let head = String::from_utf8_lossy(&raw[..split]).to_lowercase();
+    let status = head[9..12].parse().expect("a status");
+    (status, head, raw[split + 4..].to_vec())
+}
+
+fn info_backend(addr: &str) -> serde_json::Value {
+    let (status, _, body) = http(addr, "GET", "/api/info", "");
+    assert_eq!(status, 200);
+    let info: serde_json::Value = serde_json::from_slice(&body).expect("JSON");
+    info["backend"].clone()
+}
+
+#[test]
+fn serve_takes_the_backend() {
+    // No adapter: gpu stops before serving, in one line, exit 2 (a server that started
+    // instead is killed after a minute and fails the test).
+    let mut child = Command::new(env!("CARGO_BIN_EXE_voxcast"))
+        .args(["serve", "phantom:marschner-lobb:16", "--port", "0", "--backend", "gpu"])
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", "/nonexistent.json")
+        .env("VK_DRIVER_FILES", "/nonexistent.json")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run voxcast serve");
+    let started = std::time::Instant::now();
+    while child.try_wait().expect("waits").is_none() {
+        if started.elapsed() > std::time::Duration::from_secs(60) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("serve --backend gpu without an adapter did not exit");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().expect("output");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    assert!(err.contains("no GPU adapter found"), "{err}");
+    assert!(out.stdout.is_empty(), "served: {}", String::from_utf8_lossy(&out.stdout));
+    // No adapter: auto serves on the CPU, with a notice.
+    let mut auto = serve(&["--backend", "auto"], true);
+    assert_eq!(info_backend(&auto.addr)["name"], "cpu");
+    let _ = auto.child.kill();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut auto.child.stderr.take().expect("stderr"), &mut err)
+        .expect("reads stderr");
+    assert!(err.contains("rendering on the CPU: no GPU adapter found"), "{err}");
+    // The default is the CPU.
+    let cpu = serve(&[], false);
+    assert_eq!(info_backend(&cpu.addr)["name"], "cpu");
+    drop(cpu);
+    if !has_adapter() {
+        return;
+    }
+    // With one, frames are drawn on the GPU and say so.
+    let gpu = serve(&["--backend", "gpu"], false);
+    let backend = info_backend(&gpu.addr);
+    assert_eq!(backend["name"], "gpu", "{backend}");
+    let request = r#"{"scene": {"size": "32x32", "mode": "mip"}}"#;
+    let (status, head, body) = http(&gpu.addr, "POST", "/api/render", request);
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&body));
+    assert!(head.contains("x-voxcast-backend: gpu"), "{head}");
+    assert_eq!(info_backend(&gpu.addr)["volume_uploads"], 1);
+}

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use wgpu::util::DeviceExt;
 
 use voxcast::render::raycast::RaySpace;
-use voxcast::render::{Classification, FrameContext, Mode, Order, RenderStats};
+use voxcast::render::{Classification, FrameContext, Mode, Order, RenderError, RenderStats};
 use voxcast::sample::Filter;
 use voxcast::{Image, Volume, VoxelData};
 
@@ -55,6 +55,19 @@ pub struct GpuFrame {
     /// Iso mode: each pixel's first isosurface hit in world space, row by row (`None`
     /// where the ray met none); empty for the other modes.
     pub first_hits: Vec<Option<DVec3>>,
+}
+
+/// A frame as 8-bit straight RGBA, converted from the read-back buffer
+/// ([`Gpu::render_rgba8`](super::Gpu::render_rgba8)).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Rgba8Frame {
+    /// Row-major RGBA bytes: `round(clamp(x, 0, 1)·255)` of the straight colour and alpha,
+    /// as `Image::to_rgba8` gives them.
+    pub rgba: Vec<u8>,
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
 }
 
 /// The bind group layout: the uniforms, five storage buffers read and two written.
@@ -180,6 +193,8 @@ pub(super) fn upload_voxels(gpu: &Gpu, volume: &Volume) -> Result<wgpu::Buffer, 
         tail[..bytes.len() - whole].copy_from_slice(&bytes[whole..]);
         gpu.queue.write_buffer(&buffer, whole as u64, &tail);
     }
+    gpu.counters.volumes.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    gpu.counters.volume_bytes.fetch_add(size, std::sync::atomic::Ordering::Relaxed);
     Ok(buffer)
 }
 
@@ -247,9 +262,78 @@ fn unreachable_mode() -> u32 {
 /// Renders a checked frame, with the device's errors (out of memory, validation) as
 /// [`GpuError::Device`] rather than wgpu's panic.
 pub(super) fn render(gpu: &Gpu, frame: &FrameContext<'_>) -> Result<GpuFrame, GpuError> {
+    scoped(gpu, || {
+        let (width, height) = (frame.camera.width(), frame.camera.height());
+        let pixels = width * height;
+        let geometry = frame.geometry();
+        let (key, associated, aux) = dispatch(gpu, frame, None, |key, words| {
+            let associated: Vec<Vec4> = words[..pixels].iter().map(|&p| Vec4::from(p)).collect();
+            let aux: Vec<[u32; 4]> = bytemuck::cast_slice(&words[pixels..]).to_vec();
+            (key, associated, aux)
+        })?;
+        let mut stats = RenderStats { rays: pixels as u64, ..RenderStats::default() };
+        for a in &aux {
+            stats.samples += u64::from(a[3] & 0x3fff_ffff);
+            stats.terminated += u64::from(a[3] >> 31);
+        }
+        let first_hits = if key.mode == 5 {
+            aux.iter()
+                .map(|a| {
+                    (a[3] >> 30 & 1 == 1).then(|| {
+                        let p = Vec3::new(
+                            f32::from_bits(a[0]),
+                            f32::from_bits(a[1]),
+                            f32::from_bits(a[2]),
+                        );
+                        geometry.world_from_voxel(p.as_dvec3())
+                    })
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Ok(GpuFrame { image: Image::from_associated(width, height, associated), stats, first_hits })
+    })
+}
+
+/// Renders a checked frame of `voxels` into 8-bit straight RGBA, converted from the mapped
+/// read-back (the pixels only: no per-ray counts come back).
+pub(super) fn render_rgba8(
+    gpu: &Gpu,
+    frame: &FrameContext<'_>,
+    voxels: std::sync::Arc<wgpu::Buffer>,
+) -> Result<Rgba8Frame, GpuError> {
+    scoped(gpu, || {
+        let (width, height) = (frame.camera.width(), frame.camera.height());
+        let rgba = dispatch(gpu, frame, Some(voxels), |_, words| straight_rgba8(words))?;
+        Ok(Rgba8Frame { rgba, width, height })
+    })
+}
+
+/// `Image::from_associated(…).to_rgba8()` in one pass over the associated pixels: the
+/// same arithmetic (straight colour `rgb / a`, zero where `a` is not above 0, then
+/// `round(clamp(x, 0, 1)·255)`).
+fn straight_rgba8(associated: &[[f32; 4]]) -> Vec<u8> {
+    const ROWS: usize = 4096;
+    let mut out = vec![0u8; associated.len() * 4];
+    out.par_chunks_mut(4 * ROWS).zip(associated.par_chunks(ROWS)).for_each(|(out, pixels)| {
+        for (o, &p) in out.chunks_exact_mut(4).zip(pixels) {
+            let p = Vec4::from(p);
+            let s = if p.w > 0.0 { (p.truncate() / p.w).extend(p.w) } else { Vec4::ZERO };
+            for (o, c) in o.iter_mut().zip(s.to_array()) {
+                *o = (c.clamp(0.0, 1.0) * 255.0).round() as u8;
+            }
+        }
+    });
+    out
+}
+
+/// Runs `body` inside error scopes: the device's errors (out of memory, validation) come
+/// back as [`GpuError::Device`] rather than wgpu's panic.
+fn scoped<R>(gpu: &Gpu, body: impl FnOnce() -> Result<R, GpuError>) -> Result<R, GpuError> {
     let memory = gpu.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
     let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let result = render_scoped(gpu, frame);
+    let result = body();
     let invalid = pollster::block_on(validation.pop());
     let out_of_memory = pollster::block_on(memory.pop());
     match (invalid.or(out_of_memory), result) {
@@ -258,7 +342,19 @@ pub(super) fn render(gpu: &Gpu, frame: &FrameContext<'_>) -> Result<GpuFrame, Gp
     }
 }
 
-fn render_scoped(gpu: &Gpu, frame: &FrameContext<'_>) -> Result<GpuFrame, GpuError> {
+/// Sets the frame up, dispatches it and hands the mapped read-back to `read`: the pixels
+/// (associated RGBA, f32), then, where `voxels` is `None` (the [`Renderer`] path, its
+/// voxels the last volume's), each ray's aux words. The cancel flag is looked at before
+/// the dispatch and after the read-back.
+///
+/// [`Renderer`]: voxcast::render::Renderer
+fn dispatch<R>(
+    gpu: &Gpu,
+    frame: &FrameContext<'_>,
+    voxels: Option<std::sync::Arc<wgpu::Buffer>>,
+    read: impl FnOnce(Key, &[[f32; 4]]) -> R,
+) -> Result<R, GpuError> {
+    let with_aux = voxels.is_none();
     let settings = frame.settings;
     let camera = frame.camera;
     let (width, height) = (camera.width(), camera.height());
@@ -269,7 +365,10 @@ fn render_scoped(gpu: &Gpu, frame: &FrameContext<'_>) -> Result<GpuFrame, GpuErr
     }
     fits(gpu, "rays", (pixels * std::mem::size_of::<RayIn>()) as u64)?;
     fits(gpu, "image", (pixels * 16) as u64)?;
-    let voxels = gpu.voxels(frame.volume)?;
+    let voxels = match voxels {
+        Some(v) => v,
+        None => gpu.voxels(frame.volume)?,
+    };
     let pipeline = gpu.pipeline(key)?;
 
     // The tables, as the CPU bakes them for its step.
@@ -348,7 +447,7 @@ fn render_scoped(gpu: &Gpu, frame: &FrameContext<'_>) -> Result<GpuFrame, GpuErr
     let uniform = init("voxcast params", bytemuck::bytes_of(&params), wgpu::BufferUsages::UNIFORM);
     let ray_buffer = init("voxcast rays", bytemuck::cast_slice(&rays), wgpu::BufferUsages::STORAGE);
     let lut: Vec<[f32; 4]> = entries.iter().map(|e| e.to_array()).collect();
-    let lut_buffer = init("voxcast lut", bytemuck::cast_slice(&lut), wgpu::BufferUsages::STORAGE);
+    let lut_buffer = gpu.table(&lut)?;
     let extra_buffer =
         init("voxcast extras", bytemuck::cast_slice(&extras), wgpu::BufferUsages::STORAGE);
     let out_size = (pixels * 16) as u64;
@@ -364,7 +463,7 @@ fn render_scoped(gpu: &Gpu, frame: &FrameContext<'_>) -> Result<GpuFrame, GpuErr
     let aux_buffer = output("voxcast aux");
     let readback = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("voxcast readback"),
-        size: 2 * out_size,
+        size: if with_aux { 2 * out_size } else { out_size },
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
@@ -400,7 +499,14 @@ fn render_scoped(gpu: &Gpu, frame: &FrameContext<'_>) -> Result<GpuFrame, GpuErr
         );
     }
     encoder.copy_buffer_to_buffer(&pixel_buffer, 0, &readback, 0, out_size);
-    encoder.copy_buffer_to_buffer(&aux_buffer, 0, &readback, out_size, out_size);
+    if with_aux {
+        encoder.copy_buffer_to_buffer(&aux_buffer, 0, &readback, out_size, out_size);
+    }
+    // The last look at the flag before the GPU starts: once submitted, the dispatch runs to
+    // its end (wgpu cannot stop it part-way).
+    if frame.cancelled() {
+        return Err(RenderError::Cancelled.into());
+    }
     gpu.queue.submit([encoder.finish()]);
 
     let slice = readback.slice(..);
@@ -415,32 +521,13 @@ fn render_scoped(gpu: &Gpu, frame: &FrameContext<'_>) -> Result<GpuFrame, GpuErr
         .recv()
         .map_err(|e| GpuError::Device(e.to_string()))?
         .map_err(|e| GpuError::Device(e.to_string()))?;
-    let (associated, aux) = {
+    let out = {
         let view = slice.get_mapped_range().map_err(|e| GpuError::Device(e.to_string()))?;
-        let words: &[[f32; 4]] = bytemuck::cast_slice(&view);
-        let associated: Vec<Vec4> = words[..pixels].iter().map(|&p| Vec4::from(p)).collect();
-        let aux: Vec<[u32; 4]> = bytemuck::cast_slice(&words[pixels..]).to_vec();
-        (associated, aux)
+        read(key, bytemuck::cast_slice(&view))
     };
     readback.unmap();
-
-    let mut stats = RenderStats { rays: pixels as u64, ..RenderStats::default() };
-    for a in &aux {
-        stats.samples += u64::from(a[3] & 0x3fff_ffff);
-        stats.terminated += u64::from(a[3] >> 31);
+    if frame.cancelled() {
+        return Err(RenderError::Cancelled.into());
     }
-    let first_hits = if key.mode == 5 {
-        aux.iter()
-            .map(|a| {
-                (a[3] >> 30 & 1 == 1).then(|| {
-                    let p =
-                        Vec3::new(f32::from_bits(a[0]), f32::from_bits(a[1]), f32::from_bits(a[2]));
-                    geometry.world_from_voxel(p.as_dvec3())
-                })
-            })
-            .collect()
-    } else {
-        Vec::new()
-    };
-    Ok(GpuFrame { image: Image::from_associated(width, height, associated), stats, first_hits })
+    Ok(out)
 }

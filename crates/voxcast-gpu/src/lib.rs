@@ -14,8 +14,14 @@
 //!   filtering (its 8-bit fractions would miss the tolerance), no conversion to f32 on upload
 //!   (u16 voxels stay 2 bytes). The upload is kept between frames of the same volume.
 //! - **The library's tables.** The baked, step-corrected TF table ([`TransferLut::layout`])
-//!   is uploaded each frame as it is and looked up with its own rule; gradient opacity and
+//!   is uploaded as it is and looked up with its own rule (a few recent tables are kept on
+//!   the device, so a frame whose table is one of them uploads none); gradient opacity and
 //!   the isosurfaces go as small lists.
+//!
+//! For a server drawing many frames of several volumes (the viewer), [`Gpu::upload`] gives a
+//! [`GpuVolume`] the caller keeps with its volume, and [`Gpu::render_rgba8`] draws a frame of
+//! it straight into 8-bit RGBA from the read-back; [`Gpu::uploads`] counts what went to the
+//! device.
 //!
 //! What it does not render yet it refuses before any work ([`Gpu::check`]): strategies other
 //! than ray casting, traversals other than uniform steps, the adaptive step, bricks,
@@ -27,6 +33,7 @@
 mod frame;
 
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use thiserror::Error;
@@ -35,9 +42,13 @@ use voxcast::render::{
     Classification, Feature, FrameContext, Limitation, Mode, RenderError, RenderSettings,
     RenderStats, Renderer, Strategy, StrategyKind, Traversal, Unsupported,
 };
-use voxcast::{Image, Volume, VoxelData};
+use voxcast::volume::Geometry;
+use voxcast::{Image, Volume, VoxelData, VoxelType};
 
-pub use frame::GpuFrame;
+pub use frame::{GpuFrame, Rgba8Frame};
+
+/// The TF tables kept on the device (the most recent ones).
+const KEPT_TABLES: usize = 8;
 
 /// What goes wrong on the GPU path, by fault.
 #[derive(Debug, Error)]
@@ -181,7 +192,92 @@ struct Uploaded {
     buffer: Arc<wgpu::Buffer>,
 }
 
-/// The GPU renderer: a device, its pipelines, and the voxels of the last volume.
+/// Which voxels a buffer holds: type, grid, and where the volume's storage lies.
+#[derive(Debug, Clone, PartialEq)]
+struct Identity {
+    voxel_type: VoxelType,
+    geometry: Geometry,
+    address: (usize, usize),
+}
+
+impl Identity {
+    fn of(volume: &Volume) -> Identity {
+        let address = match volume.data() {
+            VoxelData::U8(d) => (d.as_ptr() as usize, d.len()),
+            VoxelData::U16(d) => (d.as_ptr() as usize, d.len()),
+            VoxelData::I16(d) => (d.as_ptr() as usize, d.len()),
+            VoxelData::F32(d) => (d.as_ptr() as usize, d.len()),
+        };
+        Identity { voxel_type: volume.voxel_type(), geometry: volume.geometry().clone(), address }
+    }
+}
+
+/// A volume's voxels on the device, from [`Gpu::upload`]: uploaded once, drawn by any number
+/// of frames ([`Gpu::render_rgba8`]). Cheap to clone (clones share the buffer); the device
+/// memory is freed when the last clone goes.
+///
+/// It knows its volume by type, grid and the address of its voxels, without holding them:
+/// keep it no longer than the volume (a cache keyed by a `Weak` of the volume does so), or
+/// another volume could come to lie at the same address.
+#[derive(Clone)]
+pub struct GpuVolume {
+    buffer: Arc<wgpu::Buffer>,
+    identity: Identity,
+}
+
+impl std::fmt::Debug for GpuVolume {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GpuVolume")
+            .field("voxel_type", &self.identity.voxel_type)
+            .field("dims", &self.identity.geometry.dims())
+            .field("bytes", &self.buffer.size())
+            .finish()
+    }
+}
+
+impl GpuVolume {
+    /// True when this holds `volume`'s voxels (the volume it was uploaded from, or a clone).
+    pub fn holds(&self, volume: &Volume) -> bool {
+        self.identity == Identity::of(volume)
+    }
+
+    /// The bytes it takes on the device.
+    pub fn bytes(&self) -> u64 {
+        self.buffer.size()
+    }
+}
+
+/// What a [`Gpu`] has uploaded since it was opened: volumes (voxel buffers) and TF tables,
+/// each as a count and bytes. A frame uploads its rays and uniforms besides; those are not
+/// counted.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Uploads {
+    /// Voxel buffers uploaded.
+    pub volumes: u64,
+    /// Their bytes.
+    pub volume_bytes: u64,
+    /// TF tables uploaded (a frame whose table is one of the last few kept uploads none).
+    pub tables: u64,
+    /// Their bytes.
+    pub table_bytes: u64,
+}
+
+#[derive(Debug, Default)]
+struct UploadCounters {
+    volumes: AtomicU64,
+    volume_bytes: AtomicU64,
+    tables: AtomicU64,
+    table_bytes: AtomicU64,
+}
+
+/// A TF table on the device, with its entries to recognise it by.
+struct KeptTable {
+    entries: Vec<[f32; 4]>,
+    buffer: Arc<wgpu::Buffer>,
+}
+
+/// The GPU renderer: a device, its pipelines, the voxels of the last volume rendered through
+/// [`Renderer`], the last few TF tables, and the upload counters.
 pub struct Gpu {
     adapter: AdapterSummary,
     device: wgpu::Device,
@@ -190,6 +286,8 @@ pub struct Gpu {
     layout: wgpu::BindGroupLayout,
     pipelines: Mutex<HashMap<Key, Arc<wgpu::ComputePipeline>>>,
     uploaded: Mutex<Option<Uploaded>>,
+    tables: Mutex<Vec<KeptTable>>,
+    counters: UploadCounters,
 }
 
 impl std::fmt::Debug for Gpu {
@@ -236,6 +334,8 @@ impl Gpu {
             layout,
             pipelines: Mutex::new(HashMap::new()),
             uploaded: Mutex::new(None),
+            tables: Mutex::new(Vec::new()),
+            counters: UploadCounters::default(),
         })
     }
 
@@ -296,6 +396,49 @@ impl Gpu {
         frame::render(self, frame)
     }
 
+    /// Uploads `volume`'s voxels to the device, for [`Gpu::render_rgba8`]: refused with the
+    /// limit named where they pass one of the device's buffer limits.
+    pub fn upload(&self, volume: &Volume) -> Result<GpuVolume, GpuError> {
+        let buffer = Arc::new(frame::upload_voxels(self, volume)?);
+        Ok(GpuVolume { buffer, identity: Identity::of(volume) })
+    }
+
+    /// Renders the frame of `voxels` (uploaded from `frame.volume`, see [`Gpu::upload`]) as
+    /// 8-bit straight RGBA, converted straight from the read-back buffer (the same bytes as
+    /// [`Image::to_rgba8`] of [`Gpu::render_frame`]'s image, without the image between).
+    /// Checked as [`Gpu::render_frame`] checks; the cancel flag is looked at before the
+    /// dispatch and after the read-back (a dispatch, once submitted, runs to its end).
+    pub fn render_rgba8(
+        &self,
+        voxels: &GpuVolume,
+        frame: &FrameContext<'_>,
+    ) -> Result<Rgba8Frame, GpuError> {
+        frame.settings.validate_for(frame.volume)?;
+        self.supports(frame.settings, frame.camera).map_err(RenderError::Unsupported)?;
+        Gpu::check(frame.settings, frame.camera)?;
+        if !voxels.holds(frame.volume) {
+            return Err(GpuError::Device(
+                "the uploaded voxels are not the frame's volume (upload it first)".into(),
+            ));
+        }
+        if frame.cancelled() {
+            return Err(RenderError::Cancelled.into());
+        }
+        frame::render_rgba8(self, frame, voxels.buffer.clone())
+    }
+
+    /// What has been uploaded since the device was opened.
+    pub fn uploads(&self) -> Uploads {
+        let c = &self.counters;
+        let get = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        Uploads {
+            volumes: get(&c.volumes),
+            volume_bytes: get(&c.volume_bytes),
+            tables: get(&c.tables),
+            table_bytes: get(&c.table_bytes),
+        }
+    }
+
     /// The volume's voxels on the device: uploaded once, kept while the same volume (or a
     /// clone of it, which shares its voxels) is rendered.
     fn voxels(&self, volume: &Volume) -> Result<Arc<wgpu::Buffer>, GpuError> {
@@ -309,6 +452,34 @@ impl Gpu {
         *uploaded = None;
         let buffer = Arc::new(frame::upload_voxels(self, volume)?);
         *uploaded = Some(Uploaded { volume: volume.clone(), buffer: buffer.clone() });
+        Ok(buffer)
+    }
+
+    /// The TF table `entries` on the device: one of the last [`KEPT_TABLES`] uploaded when
+    /// its entries are the same, else uploaded now.
+    fn table(&self, entries: &[[f32; 4]]) -> Result<Arc<wgpu::Buffer>, GpuError> {
+        use wgpu::util::DeviceExt;
+        let mut kept =
+            self.tables.lock().map_err(|_| GpuError::Device("a frame panicked".into()))?;
+        if let Some(i) = kept.iter().position(|t| t.entries == entries) {
+            // The most recent last.
+            let hit = kept.remove(i);
+            let buffer = hit.buffer.clone();
+            kept.push(hit);
+            return Ok(buffer);
+        }
+        let bytes: &[u8] = bytemuck::cast_slice(entries);
+        let buffer = Arc::new(self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("voxcast lut"),
+            contents: bytes,
+            usage: wgpu::BufferUsages::STORAGE,
+        }));
+        self.counters.tables.fetch_add(1, Ordering::Relaxed);
+        self.counters.table_bytes.fetch_add(bytes.len() as u64, Ordering::Relaxed);
+        if kept.len() >= KEPT_TABLES {
+            kept.remove(0);
+        }
+        kept.push(KeptTable { entries: entries.to_vec(), buffer: buffer.clone() });
         Ok(buffer)
     }
 
@@ -326,15 +497,7 @@ impl Gpu {
 
 /// True when `a` and `b` hold the same voxels on the same grid.
 fn same_voxels(a: &Volume, b: &Volume) -> bool {
-    fn address(v: &Volume) -> (usize, usize) {
-        match v.data() {
-            VoxelData::U8(d) => (d.as_ptr() as usize, d.len()),
-            VoxelData::U16(d) => (d.as_ptr() as usize, d.len()),
-            VoxelData::I16(d) => (d.as_ptr() as usize, d.len()),
-            VoxelData::F32(d) => (d.as_ptr() as usize, d.len()),
-        }
-    }
-    a.voxel_type() == b.voxel_type() && a.geometry() == b.geometry() && address(a) == address(b)
+    Identity::of(a) == Identity::of(b)
 }
 
 impl Renderer for Gpu {

@@ -418,3 +418,45 @@ fn refuses_what_it_does_not_render() {
         assert!(render_with(gpu, &frame).is_err());
     }
 }
+
+/// The viewer's path: a volume uploaded once draws frames straight into 8-bit RGBA, the
+/// same bytes as the image of `render_frame`; the table is uploaded only when it changes,
+/// and a cancelled frame stops before its dispatch.
+#[test]
+fn uploaded_volumes_draw_rgba8_and_tables_upload_when_they_change() {
+    let Some(gpu) = gpu() else { return };
+    let v = volume(VoxelType::U16);
+    let tf_a = tf(VoxelType::U16);
+    let r = v.value_range();
+    let tf_b = TransferFunction::grey_ramp(r.min, r.max);
+    let s = RenderSettings { shading: Some(BlinnPhong::default()), ..RenderSettings::new() };
+    let voxels = gpu.upload(&v).unwrap();
+    assert!(voxels.holds(&v) && voxels.holds(&v.clone()));
+    assert!(!voxels.holds(&volume(VoxelType::U16)), "another volume's voxels");
+    let before = gpu.uploads();
+    for (tf, projection) in [
+        (&tf_a, Projection::Orthographic),
+        (&tf_a, Projection::Perspective),
+        (&tf_b, Projection::Perspective),
+    ] {
+        let cam = camera(&v, projection);
+        let frame = FrameContext::new(&v, &cam, tf, &s, None);
+        let out = gpu.render_rgba8(&voxels, &frame).unwrap();
+        let whole = gpu.render_frame(&frame).unwrap();
+        assert_eq!((out.width, out.height), (SIZE, SIZE));
+        assert!(out.rgba == whole.image.to_rgba8(), "{projection:?}: the read-back's bytes");
+    }
+    let after = gpu.uploads();
+    // `render_frame` keeps its own copy of the last volume: one upload, by it.
+    assert_eq!(after.volumes - before.volumes, 1, "{before:?} → {after:?}");
+    assert_eq!(after.tables - before.tables, 2, "one table per TF: {before:?} → {after:?}");
+    let cancel = std::sync::atomic::AtomicBool::new(true);
+    let cam = camera(&v, Projection::Orthographic);
+    let frame = FrameContext::new(&v, &cam, &tf_a, &s, Some(&cancel));
+    let e = gpu.render_rgba8(&voxels, &frame).unwrap_err();
+    assert!(matches!(e, voxcast_gpu::GpuError::Render(voxcast::render::RenderError::Cancelled)));
+    // Voxels of another volume are refused, not drawn.
+    let other = volume(VoxelType::U8);
+    let frame = FrameContext::new(&other, &cam, &tf_a, &s, None);
+    assert!(gpu.render_rgba8(&voxels, &frame).is_err());
+}

@@ -17,6 +17,9 @@
 //!   between clients (round-robin, one slot each, each slot its own thread pool), a deadline
 //!   per request; latest request wins per client, stale frames are dropped before they start
 //!   and cancelled between tiles while they run;
+//! - [`backend`]: which renderer draws the frames — the CPU, or (cargo feature `gpu`) the
+//!   wgpu ray caster, each volume uploaded once and kept, frames it does not render drawn
+//!   on the CPU;
 //! - [`encode`]: PNG and JPEG;
 //! - `routes` and `assets`: the HTTP API and the page.
 //!
@@ -29,6 +32,7 @@
 //! ```
 
 mod assets;
+pub mod backend;
 pub mod encode;
 mod error;
 pub mod levels;
@@ -46,6 +50,7 @@ use std::sync::Arc;
 
 use voxcast_io::RawOptions;
 
+pub use backend::Backend;
 pub use error::{ApiError, WebError};
 pub use limits::Limits;
 pub use queue::{QueueStats, RenderQueue};
@@ -69,6 +74,8 @@ pub struct ServerConfig {
     pub data_dir: Option<PathBuf>,
     /// The caps on requests.
     pub limits: Limits,
+    /// Which renderer draws the frames (the CPU by default).
+    pub backend: Backend,
 }
 
 impl Default for ServerConfig {
@@ -80,6 +87,7 @@ impl Default for ServerConfig {
             raw: RawOptions::default(),
             data_dir: None,
             limits: Limits::default(),
+            backend: Backend::default(),
         }
     }
 }
@@ -110,7 +118,7 @@ impl Server {
         let listener = tokio::net::TcpListener::bind(addr)
             .await
             .map_err(|source| WebError::Bind { addr, source })?;
-        let queue = RenderQueue::new(&config.limits);
+        let queue = RenderQueue::with_backend(&config.limits, config.backend);
         let state = Arc::new(AppState { volumes, queue, limits: config.limits });
         Ok(Server { listener, state })
     }
@@ -132,6 +140,11 @@ impl Server {
     /// The render counters (for tests and `/api/stats`).
     pub fn stats(&self) -> QueueStats {
         self.state.queue.stats()
+    }
+
+    /// The backend the frames go to.
+    pub fn backend(&self) -> &Backend {
+        self.state.queue.backend()
     }
 
     /// Serves requests until the process ends.

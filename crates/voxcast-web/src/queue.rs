@@ -23,6 +23,13 @@
 //! perspective, is one call of the library, so the server's frame is the CLI's image.
 //!
 //! Requests past `max_concurrent_renders + max_queued_renders` are refused at once (503).
+//!
+//! On the GPU backend ([`crate::backend`]) the same budget, turns and deadline hold: a GPU
+//! frame holds its client's slot like a CPU frame (its rays are set up on the slot's pool).
+//! A dispatch cannot be stopped part-way, so the flag — a newer request, the deadline, the
+//! client gone — is looked at before the dispatch and after the read-back: a frame
+//! cancelled while on the GPU is answered (409 or 503) once its dispatch ends, never
+//! encoded. The budget keeps a GPU dispatch as short as a CPU frame of the same work.
 
 use serde::Serialize;
 use std::collections::HashMap;
@@ -33,9 +40,10 @@ use std::time::{Duration, Instant};
 use tokio::sync::Notify;
 use voxcast::camera::Camera;
 use voxcast::classify::TransferFunction;
-use voxcast::render::{render_cancellable, RenderError, RenderSettings, WorkEstimate};
+use voxcast::render::{RenderError, RenderSettings, WorkEstimate};
 use voxcast::Volume;
 
+use crate::backend::{Backend, Frames};
 use crate::turns::{Turn, Turns};
 use crate::{ApiError, Limits};
 
@@ -80,6 +88,10 @@ pub struct Frame {
     pub height: usize,
     /// Wall time of the render in milliseconds.
     pub render_ms: f64,
+    /// Who drew it: `cpu` or `gpu`.
+    pub backend: &'static str,
+    /// Why a server on the GPU drew this frame on the CPU.
+    pub backend_note: Option<String>,
 }
 
 /// Counters since start (what `/api/stats` reports).
@@ -112,6 +124,10 @@ pub struct QueueStats {
     pub cancel_latency_us_max: u64,
     /// The same for the latest cancelled render.
     pub cancel_latency_us_last: u64,
+    /// Frames drawn on the GPU.
+    pub gpu_frames: u64,
+    /// Frames a server on the GPU drew on the CPU (what the GPU does not render).
+    pub cpu_fallbacks: u64,
 }
 
 #[derive(Debug, Default)]
@@ -128,6 +144,8 @@ struct Counters {
     cancelled_us: AtomicU64,
     cancel_latency_us_max: AtomicU64,
     cancel_latency_us_last: AtomicU64,
+    gpu_frames: AtomicU64,
+    cpu_fallbacks: AtomicU64,
 }
 
 fn bump(c: &AtomicU64, n: u64) {
@@ -210,6 +228,7 @@ struct Inner {
     in_progress: AtomicUsize,
     clients: Mutex<HashMap<String, ClientState>>,
     counters: Counters,
+    frames: Frames,
 }
 
 /// The render queue (cheap to clone; clones share it).
@@ -274,8 +293,13 @@ impl Inner {
 }
 
 impl RenderQueue {
-    /// A queue with the limits' concurrency and queue length.
+    /// A queue with the limits' concurrency and queue length, rendering on the CPU.
     pub fn new(limits: &Limits) -> RenderQueue {
+        RenderQueue::with_backend(limits, Backend::Cpu)
+    }
+
+    /// A queue with the limits' concurrency and queue length, rendering on `backend`.
+    pub fn with_backend(limits: &Limits, backend: Backend) -> RenderQueue {
         let running = limits.max_concurrent_renders.max(1);
         RenderQueue {
             inner: Arc::new(Inner {
@@ -285,6 +309,7 @@ impl RenderQueue {
                 in_progress: AtomicUsize::new(0),
                 clients: Mutex::new(HashMap::new()),
                 counters: Counters::default(),
+                frames: Frames::new(backend),
             }),
         }
     }
@@ -307,7 +332,20 @@ impl RenderQueue {
             cancelled_us: get(&c.cancelled_us),
             cancel_latency_us_max: get(&c.cancel_latency_us_max),
             cancel_latency_us_last: get(&c.cancel_latency_us_last),
+            gpu_frames: get(&c.gpu_frames),
+            cpu_fallbacks: get(&c.cpu_fallbacks),
         }
+    }
+
+    /// The backend frames go to.
+    pub fn backend(&self) -> &Backend {
+        self.inner.frames.backend()
+    }
+
+    /// The backend as `/api/info` and `/api/stats` report it: `{"name": "cpu"}`, or on the
+    /// GPU the adapter and what has been uploaded to it.
+    pub fn backend_report(&self) -> serde_json::Value {
+        self.inner.frames.report()
     }
 
     /// The work budget per frame, in samples.
@@ -414,19 +452,28 @@ fn run_blocking(
 ) -> Result<Frame, ApiError> {
     let c = &inner.counters;
     let start = Instant::now();
-    let volume = &job.volume;
-    let outcome = turn.install(|| {
-        render_cancellable(volume, &job.camera, &job.tf, &job.settings, Some(&cancel.flag))
-    });
+    let outcome = turn.install(|| inner.frames.render(job, &cancel.flag));
     drop(turn);
     let elapsed = start.elapsed();
     match outcome {
-        Ok((image, _)) => {
+        Ok(drawn) => {
             bump(&c.completed, 1);
             bump(&c.completed_us, micros(elapsed));
-            let (width, height) = (image.width(), image.height());
+            match (drawn.backend, &inner.frames.backend()) {
+                ("gpu", _) => bump(&c.gpu_frames, 1),
+                (_, Backend::Cpu) => {}
+                #[cfg(feature = "gpu")]
+                (_, Backend::Gpu(_)) => bump(&c.cpu_fallbacks, 1),
+            }
             let render_ms = elapsed.as_secs_f64() * 1e3;
-            Ok(Frame { rgba: image.to_rgba8(), width, height, render_ms })
+            Ok(Frame {
+                rgba: drawn.rgba,
+                width: drawn.width,
+                height: drawn.height,
+                render_ms,
+                backend: drawn.backend,
+                backend_note: drawn.note,
+            })
         }
         Err(RenderError::Cancelled) => {
             bump(&c.cancelled, 1);
@@ -444,6 +491,8 @@ fn run_blocking(
             }
             Err(ApiError::superseded())
         }
+        // The device failed: our fault, not the request's.
+        Err(e @ RenderError::Backend { .. }) => Err(ApiError::internal(e.to_string())),
         Err(e) => Err(ApiError::bad_request(e.to_string())),
     }
 }

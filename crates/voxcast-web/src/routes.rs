@@ -10,7 +10,7 @@
 //! | `POST /api/tf?volume=` | any TF file the CLI reads → voxcast TF JSON, or 400 |
 //! | `POST /api/render` | a [`FrameRequest`] → PNG/JPEG; headers `x-render-ms`, `x-image-size`, `x-seq`, and the level drawn (below) |
 //! | `POST /api/scene` | a [`FrameRequest`] → `{scene, tf, tf_file}` for `voxcast render --scene-file` |
-//! | `GET /api/stats` | the render queue's counters |
+//! | `GET /api/stats` | the render queue's counters, and the backend (`backend`: its name; on the GPU the adapter and the upload counters) |
 //!
 //! A frame over the work budget is answered 413 before it starts, one past the render
 //! timeout 503 ([`crate::queue`]); a frame rendered says its estimated work in
@@ -21,6 +21,10 @@
 //! finest), `x-voxcast-level-dims: XxYxZ`, `x-voxcast-level-wanted: W` (the level it wanted);
 //! `x-voxcast-loading: W` while the wanted level is being read (a later frame draws it), and
 //! `x-voxcast-level-error` when reading it failed.
+//!
+//! A frame says who drew it: `x-voxcast-backend: cpu|gpu`, and on a server on the GPU a
+//! frame the GPU does not render is drawn on the CPU with `x-voxcast-backend-note: why`
+//! ([`crate::backend`]). `/api/info` says the server's backend (`backend`).
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -169,6 +173,7 @@ async fn info(
         "max_concurrent_renders": s.limits.max_concurrent_renders,
         "data_dir": s.volumes.has_data_dir(),
         "default_size": [DEFAULT_SIZE.0, DEFAULT_SIZE.1],
+        "backend": s.queue.backend_report(),
     })))
 }
 
@@ -240,7 +245,9 @@ fn json_text(text: String) -> Response {
 }
 
 async fn stats(State(s): Shared) -> Json<Value> {
-    Json(json!(s.queue.stats()))
+    let mut stats = json!(s.queue.stats());
+    stats["backend"] = s.queue.backend_report();
+    Json(stats)
 }
 
 /// A request made ready: the volume, the scene it renders (the slice placement resolved),
@@ -362,7 +369,9 @@ async fn render(
     let samples = drawn.job.work().samples();
     let frame = s.queue.run(drawn.job).await?;
     let (w, h, ms) = (frame.width, frame.height, frame.render_ms);
-    let bytes = tokio::task::spawn_blocking(move || encode(&frame.rgba, w, h, format))
+    let (backend, note) = (frame.backend, frame.backend_note);
+    let rgba = frame.rgba;
+    let bytes = tokio::task::spawn_blocking(move || encode(&rgba, w, h, format))
         .await
         .map_err(|e| ApiError::internal(e.to_string()))?
         .map_err(ApiError::internal)?;
@@ -388,6 +397,12 @@ async fn render(
     }
     if let Some(why) = drawn.failed {
         set("x-voxcast-level-error", why);
+    }
+    set("x-voxcast-backend", backend.to_string());
+    if let Some(why) = note {
+        // A header value is visible ASCII.
+        let why = why.chars().map(|c| if c.is_ascii_graphic() { c } else { ' ' }).collect();
+        set("x-voxcast-backend-note", why);
     }
     Ok(response)
 }

@@ -12,6 +12,8 @@ use voxcast_web::limits::{
 };
 use voxcast_web::{Limits, Server, ServerConfig};
 
+use crate::backend::{Backend, Chosen};
+
 /// Arguments of `voxcast serve`.
 #[derive(Debug, Args)]
 pub struct ServeCommand {
@@ -38,6 +40,9 @@ pub struct ServeCommand {
     /// Renders that may wait; more get 503
     #[arg(long, default_value_t = 16)]
     max_queued: usize,
+    /// Renderer of the frames: cpu, gpu (wgpu: each volume uploaded once, an error before serving without an adapter; a frame the GPU does not render, such as slice, is drawn on the CPU and its response says so), auto (the GPU where found, else the CPU)
+    #[arg(long, value_enum, default_value_t = Backend::Cpu)]
+    backend: Backend,
     /// Raw input: voxels along x, y, z
     #[arg(long, value_delimiter = ',', num_args = 3, help_heading = "Raw input")]
     dims: Option<Vec<usize>>,
@@ -55,6 +60,12 @@ impl ServeCommand {
                 self.bind
             );
         }
+        // Opened before anything is served: `gpu` without an adapter stops here.
+        let backend = match self.backend.open()? {
+            Chosen::Cpu => voxcast_web::Backend::Cpu,
+            #[cfg(feature = "gpu")]
+            Chosen::Gpu(gpu) => voxcast_web::Backend::Gpu(std::sync::Arc::from(gpu)),
+        };
         let mut config = ServerConfig {
             bind: self.bind,
             port: self.port,
@@ -67,6 +78,7 @@ impl ServeCommand {
                 render_timeout: Duration::from_secs_f64(self.render_timeout),
                 ..Limits::default()
             },
+            backend,
             ..ServerConfig::default()
         };
         config.raw.dims = self.dims.and_then(|d| d.try_into().ok());
