@@ -424,7 +424,11 @@ fn refuses_what_it_does_not_render() {
 /// and a cancelled frame stops before its dispatch.
 #[test]
 fn uploaded_volumes_draw_rgba8_and_tables_upload_when_they_change() {
-    let Some(gpu) = gpu() else { return };
+    if gpu().is_none() {
+        return;
+    }
+    // A device of its own: the shared one's counters move with the other tests.
+    let gpu = &Gpu::new().unwrap();
     let v = volume(VoxelType::U16);
     let tf_a = tf(VoxelType::U16);
     let r = v.value_range();

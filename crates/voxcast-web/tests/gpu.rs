@@ -187,6 +187,9 @@ async fn the_render_timeout_holds_on_the_gpu() {
                          "tf": tf(true)});
     let answer = post(addr, "/api/render", &request).await;
     assert_eq!(answer.status, 503, "{}", answer.text());
+    // Cancelled before the dispatch or at the read-back (or, on a machine slow enough,
+    // still waiting for its slot): never answered with a frame.
+    eprintln!("past the deadline: {}", answer.text());
     let stats = get(addr, "/api/stats").await.json();
     assert_eq!(stats["timed_out"], 1, "{stats}");
     assert_eq!(stats["completed"], 0, "{stats}");
