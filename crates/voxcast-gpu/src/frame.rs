@@ -330,7 +330,10 @@ fn straight_rgba8(associated: &[[f32; 4]]) -> Vec<u8> {
 
 /// Runs `body` inside error scopes: the device's errors (out of memory, validation) come
 /// back as [`GpuError::Device`] rather than wgpu's panic.
-fn scoped<R>(gpu: &Gpu, body: impl FnOnce() -> Result<R, GpuError>) -> Result<R, GpuError> {
+pub(super) fn scoped<R>(
+    gpu: &Gpu,
+    body: impl FnOnce() -> Result<R, GpuError>,
+) -> Result<R, GpuError> {
     let memory = gpu.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
     let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
     let result = body();

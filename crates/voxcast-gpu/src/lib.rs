@@ -398,8 +398,9 @@ impl Gpu {
 
     /// Uploads `volume`'s voxels to the device, for [`Gpu::render_rgba8`]: refused with the
     /// limit named where they pass one of the device's buffer limits.
+    /// The device's errors (out of memory) come back as [`GpuError::Device`].
     pub fn upload(&self, volume: &Volume) -> Result<GpuVolume, GpuError> {
-        let buffer = Arc::new(frame::upload_voxels(self, volume)?);
+        let buffer = Arc::new(frame::scoped(self, || frame::upload_voxels(self, volume))?);
         Ok(GpuVolume { buffer, identity: Identity::of(volume) })
     }
 
