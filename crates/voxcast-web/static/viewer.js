@@ -148,8 +148,14 @@ function frameShown(response, full, roundTripMs) {
   lastFrame = { full, renderMs: ms, roundTripMs, size, ...level };
   frameLog.push(lastFrame);
   if (frameLog.length > 500) frameLog.splice(0, 100);
-  $('frame-info').textContent =
-    `${size}${full ? '' : ' (reduced)'} · render ${ms.toFixed(0)} ms · round trip ${roundTripMs.toFixed(0)} ms`;
+  // Who drew it: said when it was the GPU, or the CPU standing in for it (with why).
+  const backend = response.headers.get('x-voxcast-backend');
+  const note = response.headers.get('x-voxcast-backend-note');
+  const on = backend === 'gpu' ? ' on the GPU' : note ? ' on the CPU' : '';
+  const info = $('frame-info');
+  info.textContent =
+    `${size}${full ? '' : ' (reduced)'} · render ${ms.toFixed(0)} ms${on} · round trip ${roundTripMs.toFixed(0)} ms`;
+  info.title = note || '';
   showLevel(level);
   if (level.error) showError(level.error);
   // The fine level is being read: ask again until it is drawn.
