@@ -45,9 +45,13 @@ fn gpu() -> Option<Arc<Gpu>> {
 }
 
 async fn start(backend: Backend, limits: Limits) -> SocketAddr {
+    start_with(INPUT, backend, limits).await
+}
+
+async fn start_with(input: &str, backend: Backend, limits: Limits) -> SocketAddr {
     let config = ServerConfig {
         port: 0,
-        input: Some(INPUT.to_string()),
+        input: Some(input.to_string()),
         limits,
         backend,
         ..ServerConfig::default()
@@ -200,4 +204,36 @@ async fn the_render_timeout_holds_on_the_gpu() {
     let answer = post(addr, "/api/render", &request).await;
     assert_eq!(answer.status, 413, "{}", answer.text());
     assert_eq!(gpu.uploads().volumes, 0, "refused before the volume went to the device");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn each_level_of_detail_uploads_once_and_a_volume_let_go_frees_its_buffer() {
+    let Some(gpu) = gpu() else { return };
+    // 128³: a level 1 of 64³ is built beside it, which frames drawn while dragging draw.
+    let addr = start_with("phantom:marschner-lobb:128", Backend::Gpu(gpu), Limits::default()).await;
+    let request = |azimuth: f64, interacting: bool| {
+        json!({"scene": {"size": "128x128", "azimuth": azimuth}, "tf": tf(true),
+               "interacting": interacting})
+    };
+    let still = frame(addr, &request(0.0, false)).await;
+    assert_eq!(still.header("x-voxcast-level"), Some("0/2"));
+    let dragged = frame(addr, &request(10.0, true)).await;
+    assert_eq!(dragged.header("x-voxcast-level"), Some("1/2"));
+    for azimuth in [20.0, 30.0] {
+        frame(addr, &request(azimuth, true)).await;
+    }
+    frame(addr, &request(40.0, false)).await;
+    // Two levels, each uploaded once; both kept while the server keeps the volume.
+    assert_eq!(uploads(addr).await.0, 2);
+    let stats = get(addr, "/api/stats").await.json();
+    assert_eq!(stats["backend"]["volumes_on_device"], 2, "{stats}");
+    assert_eq!(stats["gpu_frames"], 5, "{stats}");
+    // A volume the server lets go (it keeps three besides its own) frees its buffer.
+    for n in [16, 17, 18, 19] {
+        let volume = format!("phantom:marschner-lobb:{n}");
+        frame(addr, &json!({"volume": volume, "scene": {"size": "32x32"}, "tf": tf(true)})).await;
+    }
+    let stats = get(addr, "/api/stats").await.json();
+    assert_eq!(stats["backend"]["volume_uploads"], 6, "{stats}");
+    assert_eq!(stats["backend"]["volumes_on_device"], 2 + 3, "{stats}");
 }
