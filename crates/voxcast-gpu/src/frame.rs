@@ -19,7 +19,7 @@ const SHADER: &str = include_str!("raycast.wgsl");
 /// Workgroup side (8 × 8 invocations), as the shader declares it.
 const GROUP: u32 = 8;
 
-/// The shader's `Params` (13 vec4s; the WGSL struct says what each holds).
+/// The shader's `Params` (14 vec4s; the WGSL struct says what each holds).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 struct Params {
@@ -34,6 +34,7 @@ struct Params {
     background: [f32; 4],
     shading: [f32; 4],
     counts: [u32; 4],
+    blocks: [u32; 4],
 }
 
 /// The shader's `RayIn`: first sample and count, step, light.
@@ -50,7 +51,8 @@ struct RayIn {
 pub struct GpuFrame {
     /// The image (straight alpha).
     pub image: Image,
-    /// Rays, samples taken and rays stopped early (the GPU skips no samples).
+    /// Rays, samples taken, samples leapt over by empty-space skipping (DVR) and rays
+    /// stopped early.
     pub stats: RenderStats,
     /// Iso mode: each pixel's first isosurface hit in world space, row by row (`None`
     /// where the ray met none); empty for the other modes.
@@ -70,7 +72,8 @@ pub struct Rgba8Frame {
     pub height: usize,
 }
 
-/// The bind group layout: the uniforms, five storage buffers read and two written.
+/// The bind group layout: the uniforms, five storage buffers read, two written, and the
+/// macrocell visibility read.
 pub(super) fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
         binding,
@@ -102,6 +105,7 @@ pub(super) fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout 
             storage(4, true),
             storage(5, false),
             storage(6, false),
+            storage(7, true),
         ],
     })
 }
@@ -115,7 +119,8 @@ pub(super) fn pipeline(gpu: &Gpu, key: Key) -> Result<wgpu::ComputePipeline, Gpu
         .replace("@MODE@", &key.mode.to_string())
         .replace("@SHADED@", &key.shaded.to_string())
         .replace("@GRADIENT_OPACITY@", &key.gradient_opacity.to_string())
-        .replace("@BACK_TO_FRONT@", &key.back_to_front.to_string());
+        .replace("@BACK_TO_FRONT@", &key.back_to_front.to_string())
+        .replace("@SKIP@", &key.skip.to_string());
     let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("voxcast raycast"),
         source: wgpu::ShaderSource::Wgsl(source.into()),
@@ -236,6 +241,10 @@ fn key(frame: &FrameContext<'_>) -> Key {
         Mode::Slice(_) => unreachable_mode(),
     };
     let dvr = matches!(s.mode, Mode::Dvr(Classification::PostClassified));
+    // The CPU skips in post-classified DVR where the setting asks for it (the other modes it
+    // skips in — MIP, MinIP, iso — the GPU does not skip yet).
+    let skip = dvr
+        && matches!(s.strategy, voxcast::render::Strategy::RayCast(r) if r.empty_space_skipping);
     Key {
         voxel: match frame.volume.data() {
             VoxelData::U8(_) => 0,
@@ -251,6 +260,7 @@ fn key(frame: &FrameContext<'_>) -> Key {
         shaded: dvr && s.shading.is_some(),
         gradient_opacity: dvr && frame.transfer.gradient_opacity().is_some(),
         back_to_front: dvr && s.order == Order::BackToFront,
+        skip,
     }
 }
 
@@ -274,6 +284,9 @@ pub(super) fn render(gpu: &Gpu, frame: &FrameContext<'_>) -> Result<GpuFrame, Gp
         let mut stats = RenderStats { rays: pixels as u64, ..RenderStats::default() };
         for a in &aux {
             stats.samples += u64::from(a[3] & 0x3fff_ffff);
+            if key.mode == 0 {
+                stats.skipped += u64::from(a[0]);
+            }
             stats.terminated += u64::from(a[3] >> 31);
         }
         let first_hits = if key.mode == 5 {
@@ -377,6 +390,23 @@ fn dispatch<R>(
     // The tables, as the CPU bakes them for its step.
     let tables = frame.tables(frame.step);
     let (lo, scale, top, entries) = tables.lut.layout();
+    // The macrocells' visibility under this frame's table, one bit per block, as the CPU's
+    // skip grid marks it (`any_visible` over each block's range); one zero word when the
+    // frame does not skip. The macrocells are built once per volume and kept with it.
+    let (blocks, visibility) = if key.skip {
+        let cells = frame.volume.macrocells();
+        let ranges = cells.ranges();
+        let mut bits = vec![0u32; ranges.len().div_ceil(32).max(1)];
+        for (m, r) in ranges.iter().enumerate() {
+            if tables.lut.any_visible(r.min, r.max, 0) {
+                bits[m / 32] |= 1 << (m % 32);
+            }
+        }
+        let d = cells.dims();
+        ([d[0] as u32, d[1] as u32, d[2] as u32, 0], bits)
+    } else {
+        ([0; 4], vec![0u32])
+    };
     let mut extras: Vec<[f32; 4]> = Vec::new();
     let mut surfaces = 0u32;
     if let Mode::Iso(list) = &settings.mode {
@@ -436,6 +466,7 @@ fn dispatch<R>(
         background: settings.background.rgba().to_array(),
         shading: [shading.ambient, shading.diffuse, shading.specular, shading.shininess],
         counts: [(entries.len() - 1) as u32, go_count, go_offset, 0],
+        blocks,
     };
 
     let device = &gpu.device;
@@ -453,6 +484,8 @@ fn dispatch<R>(
     let lut_buffer = gpu.table(&lut)?;
     let extra_buffer =
         init("voxcast extras", bytemuck::cast_slice(&extras), wgpu::BufferUsages::STORAGE);
+    let visible_buffer =
+        init("voxcast visible", bytemuck::cast_slice(&visibility), wgpu::BufferUsages::STORAGE);
     let out_size = (pixels * 16) as u64;
     let output = |label: &str| {
         device.create_buffer(&wgpu::BufferDescriptor {
@@ -484,6 +517,7 @@ fn dispatch<R>(
             entry(4, &extra_buffer),
             entry(5, &pixel_buffer),
             entry(6, &aux_buffer),
+            entry(7, &visible_buffer),
         ],
     });
     let mut encoder =

@@ -25,8 +25,12 @@
 //!
 //! What it does not render yet it refuses before any work ([`Gpu::check`]): strategies other
 //! than ray casting, traversals other than uniform steps, the adaptive step, bricks,
-//! pre-integrated and 2D classification, slice mode. Empty-space skipping and ray packets
-//! only make the CPU faster (they never change an image); the GPU takes every sample.
+//! pre-integrated and 2D classification, slice mode. Empty-space skipping (which never
+//! changes an image) is done in post-classified DVR as the CPU does it: per frame, one bit
+//! per macrocell of the volume's min/max grid says whether the TF can see any value of the
+//! block, and a ray leaps over the invisible blocks to the first sample past them, on the
+//! same lattice. MIP, MinIP and iso, which the CPU also skips in, take every sample on the
+//! GPU; ray packets are the CPU's alone.
 //!
 //! [`TransferLut::layout`]: voxcast::classify::lut::TransferLut::layout
 
@@ -182,6 +186,7 @@ struct Key {
     shaded: bool,
     gradient_opacity: bool,
     back_to_front: bool,
+    skip: bool,
 }
 
 /// The voxels of the last volume rendered, on the device.

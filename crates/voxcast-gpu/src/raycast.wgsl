@@ -14,6 +14,10 @@ const MODE: u32 = @MODE@u;        // 0 dvr, 1 mip, 2 minip, 3 average, 4 lmip, 5
 const SHADED: bool = @SHADED@;
 const GRADIENT_OPACITY: bool = @GRADIENT_OPACITY@;
 const BACK_TO_FRONT: bool = @BACK_TO_FRONT@;
+// DVR: leap over the macrocells this frame's TF makes invisible (`skip.rs`).
+const SKIP: bool = @SKIP@;
+// The macrocell side in cells (`volume::MACROCELL`).
+const MACROCELL: u32 = 8u;
 
 struct Params {
     // nx, ny, nz, image width
@@ -40,6 +44,8 @@ struct Params {
     shading: vec4<f32>,
     // the table's last index, gradient-opacity points, their offset in `extras`, 0
     counts: vec4<u32>,
+    // the macrocell grid's dims (blocks per axis, x fastest in `visible`), 0
+    blocks: vec4<u32>,
 };
 
 struct RayIn {
@@ -59,8 +65,12 @@ struct RayIn {
 // gradient-opacity points ((magnitude, factor, 0, 0)).
 @group(0) @binding(4) var<storage, read> extras: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> pixels: array<vec4<f32>>;
-// Per pixel: the first isosurface hit (voxel space, bits) and samples | hit << 30 | stopped << 31.
+// Per pixel: the first isosurface hit (voxel space, bits; in DVR, x: the samples leapt over)
+// and samples | hit << 30 | stopped << 31.
 @group(0) @binding(6) var<storage, read_write> aux: array<vec4<u32>>;
+// One bit per macrocell (bit m % 32 of word m / 32): 1 where this frame's TF can see a value
+// of the block's range (`TransferLut::any_visible`), as the CPU's skip grid marks it.
+@group(0) @binding(7) var<storage, read> visible: array<u32>;
 
 // Voxel `index` as f32 (`Voxel::to_f32`: exact for every type).
 fn voxel(index: u32) -> f32 {
@@ -233,6 +243,42 @@ fn crosses(fa: f32, fb: f32, iso: f32) -> bool {
     return (fa < iso && fb >= iso) || (fa > iso && fb <= iso);
 }
 
+// `SkipGrid::block_of`: the block of the trilinear cell that holds `p`, clamped as `value`
+// clamps it.
+fn block_of(p: vec3<f32>) -> vec3<u32> {
+    var c = vec3<u32>(0u);
+    for (var a = 0u; a < 3u; a++) {
+        let x = min(max(p[a], 0.0), P.hi[a]);
+        let i = u32(min(i32(x), P.cell_hi[a]));
+        c[a] = min(i / MACROCELL, P.blocks[a] - 1u);
+    }
+    return c;
+}
+
+fn block_visible(c: vec3<u32>) -> bool {
+    let m = c.x + P.blocks.x * (c.y + P.blocks.y * c.z);
+    return ((visible[m >> 5u] >> (m & 31u)) & 1u) == 1u;
+}
+
+// `SkipGrid::samples_inside`: how many further samples `p + j·dir` (j = 1, 2, …) stay a
+// thousandth of a voxel inside block `c`'s exit faces (all of them for a zero step).
+fn samples_inside(p: vec3<f32>, dir: vec3<f32>, c: vec3<u32>) -> u32 {
+    var k = 4.0e9;
+    for (var a = 0u; a < 3u; a++) {
+        let d = dir[a];
+        if abs(d) < 1e-12 {
+            continue;
+        }
+        let lo = f32(c[a] * MACROCELL);
+        var dist = p[a] - lo;
+        if d > 0.0 {
+            dist = lo + f32(MACROCELL) - p[a];
+        }
+        k = min(k, (dist - 1e-3) / abs(d));
+    }
+    return u32(max(k, 0.0));
+}
+
 @compute @workgroup_size(8, 8, 1)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let width = P.dims.w;
@@ -250,6 +296,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let threshold = P.spacing.w;
 
     var taken = 0u;
+    var skipped = 0u;
     var stopped = false;
     var hit = false;
     var hit_at = vec3<f32>(0.0);
@@ -260,12 +307,31 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         var color = vec3<f32>(0.0);
         var alpha_acc = 0.0;
         var acc = bg;
+        var dir = step;
+        if BACK_TO_FRONT {
+            dir = -step;
+        }
+        // Samples below this index are known to lie in a visible block.
+        var checked = 0u;
         for (var s = 0u; s < count; s++) {
             var index = s;
             if BACK_TO_FRONT {
                 index = count - 1u - s;
             }
             let p = start + step * f32(index);
+            if SKIP && s >= checked {
+                // The decision for the run of samples that certainly stay in this block:
+                // an invisible block's samples would all look up zero opacity and add
+                // nothing, so the ray goes on at the first sample past it (same lattice).
+                let c = block_of(p);
+                let run = min(samples_inside(p, dir, c), count - 1u - s) + 1u;
+                if !block_visible(c) {
+                    skipped += run;
+                    s += run - 1u;
+                    continue;
+                }
+                checked = s + run;
+            }
             taken += 1u;
             let c = lookup(value(p));
             var alpha = c.w;
@@ -419,5 +485,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if stopped {
         flags |= 1u << 31u;
     }
-    aux[pixel] = vec4<u32>(bitcast<vec3<u32>>(hit_at), flags);
+    var words = bitcast<vec3<u32>>(hit_at);
+    if MODE == 0u {
+        // DVR has no hit: the samples leapt over instead.
+        words.x = skipped;
+    }
+    aux[pixel] = vec4<u32>(words, flags);
 }

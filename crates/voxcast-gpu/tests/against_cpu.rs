@@ -464,3 +464,78 @@ fn uploaded_volumes_draw_rgba8_and_tables_upload_when_they_change() {
     let frame = FrameContext::new(&other, &cam, &tf_a, &s, None);
     assert!(gpu.render_rgba8(&voxels, &frame).is_err());
 }
+
+/// A 64³ u8 volume of the smooth field with a TF that hides all but its top values: most
+/// macrocells are invisible.
+fn sparse_scene() -> (Volume, TransferFunction) {
+    let dims = [SIZE; 3];
+    let v = Volume::from_fn(Geometry::new(dims).unwrap(), VoxelType::U8, |i, j, k| {
+        (255.0 * field(i, j, k, dims)).round() as f32
+    });
+    let tf = TransferFunction::new(
+        vec![
+            ColorPoint { value: 0.0, rgb: [0.1, 0.2, 0.9] },
+            ColorPoint { value: 140.0, rgb: [0.9, 0.3, 0.1] },
+            ColorPoint { value: 255.0, rgb: [1.0, 1.0, 0.8] },
+        ],
+        vec![
+            OpacityPoint { value: 110.0, alpha: 0.0 },
+            OpacityPoint { value: 140.0, alpha: 0.3 },
+            OpacityPoint { value: 255.0, alpha: 0.9 },
+        ],
+    )
+    .unwrap();
+    (v, tf)
+}
+
+/// Empty-space skipping on the GPU (DVR): the same image, bit for bit, as the GPU without
+/// skipping, the CPU's image within the tolerance, and far fewer samples taken — each sample
+/// position either taken or leapt over, so taken + skipped with skipping is the count taken
+/// without.
+#[test]
+fn empty_space_skipping_leaps_without_changing_the_image() {
+    let Some(gpu) = gpu() else { return };
+    let (v, tf) = sparse_scene();
+    let [nx, ny, nz] = v.dims();
+    let crop =
+        CropBox { lo: [6.5, 3.0, 9.25], hi: [nx as f64 - 12.0, ny as f64 - 4.5, nz as f64 - 7.0] };
+    for p in PROJECTIONS {
+        let cam = camera(&v, p);
+        for cropped in [false, true] {
+            for order in [Order::FrontToBack, Order::BackToFront] {
+                let mut s = RenderSettings { order, ..RenderSettings::new() };
+                if cropped {
+                    s.clip = Clip { crop: Some(crop), planes: Vec::new() };
+                }
+                let name = format!("dvr skipping, crop {cropped}, {order:?}");
+                let on = compare(gpu, &name, &v, &cam, &tf, &s);
+                let off_settings = s.clone().with_ray_casting(|r| r.empty_space_skipping = false);
+                let frame = FrameContext::new(&v, &cam, &tf, &off_settings, None);
+                let off = gpu.render_frame(&frame).unwrap();
+                assert_eq!(
+                    voxcast_testkit::max_difference(&on.image, &off.image),
+                    0.0,
+                    "{name} {p:?}: skipping changed the GPU image"
+                );
+                assert_eq!(off.stats.skipped, 0, "{name} {p:?}: skipped with skipping off");
+                assert_eq!(
+                    on.stats.samples + on.stats.skipped,
+                    off.stats.samples,
+                    "{name} {p:?}: taken + skipped is not the unskipped count"
+                );
+                eprintln!(
+                    "{name} {p:?}: {} samples with skipping, {} without ({} leapt over)",
+                    on.stats.samples, off.stats.samples, on.stats.skipped
+                );
+                // The crop box cuts away most of the empty margin the skipping leaps over.
+                let share = if cropped { 0.8 } else { 0.5 };
+                assert!(
+                    (on.stats.samples as f64) < share * off.stats.samples as f64,
+                    "{name} {p:?}: skipping took {} of {} samples",
+                    on.stats.samples,
+                    off.stats.samples
+                );
+            }
+        }
+    }
+}
