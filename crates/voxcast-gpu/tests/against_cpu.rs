@@ -539,3 +539,40 @@ fn empty_space_skipping_leaps_without_changing_the_image() {
         }
     }
 }
+
+/// For the record (`--ignored`): a 128³ frame at 256² with and without skipping, median of
+/// five, on whatever adapter is found.
+#[test]
+#[ignore]
+fn time_empty_space_skipping() {
+    let Some(gpu) = gpu() else { return };
+    let dims = [128; 3];
+    let v = Volume::from_fn(Geometry::new(dims).unwrap(), VoxelType::U8, |i, j, k| {
+        (255.0 * field(i, j, k, dims)).round() as f32
+    });
+    let (_, tf) = sparse_scene();
+    for p in PROJECTIONS {
+        let orbit = Orbit { azimuth: 30.0, elevation: 20.0, projection: p, ..Orbit::default() };
+        let cam = Camera::orbit(v.geometry(), &orbit, 256, 256).unwrap();
+        for skipping in [false, true] {
+            let s = RenderSettings::new().with_ray_casting(|r| r.empty_space_skipping = skipping);
+            let frame = FrameContext::new(&v, &cam, &tf, &s, None);
+            let first = gpu.render_frame(&frame).unwrap();
+            let mut times: Vec<f64> = (0..5)
+                .map(|_| {
+                    let t = std::time::Instant::now();
+                    gpu.render_frame(&frame).unwrap();
+                    t.elapsed().as_secs_f64() * 1e3
+                })
+                .collect();
+            times.sort_by(f64::total_cmp);
+            let t = std::time::Instant::now();
+            render_with(&Cpu, &frame).unwrap();
+            let cpu = t.elapsed().as_secs_f64() * 1e3;
+            eprintln!(
+                "{p:?} skipping {skipping}: gpu median {:.1} ms, {} samples, {} skipped (cpu {cpu:.1} ms)",
+                times[2], first.stats.samples, first.stats.skipped
+            );
+        }
+    }
+}
