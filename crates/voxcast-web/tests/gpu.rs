@@ -17,7 +17,7 @@ use std::time::Duration;
 
 use serde_json::{json, Value};
 use voxcast_gpu::Gpu;
-use voxcast_web::{Backend, Limits, Server, ServerConfig};
+use voxcast_web::{Backend, Limits, ServerConfig};
 
 use common::{get, post, Answer};
 
@@ -56,10 +56,7 @@ async fn start_with(input: &str, backend: Backend, limits: Limits) -> SocketAddr
         backend,
         ..ServerConfig::default()
     };
-    let server = Server::bind(config).await.expect("server starts");
-    let addr = server.local_addr().expect("bound");
-    tokio::spawn(server.run());
-    addr
+    common::start_config(config).await.addr
 }
 
 /// The data value at fraction `f` of the volume's range.

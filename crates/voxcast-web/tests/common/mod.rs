@@ -25,6 +25,11 @@ pub async fn start(input: &str, data_dir: Option<std::path::PathBuf>, limits: Li
         limits,
         ..ServerConfig::default()
     };
+    start_config(config).await
+}
+
+/// Starts a server from `config` (its port 0: a free one) in the test's runtime.
+pub async fn start_config(config: ServerConfig) -> Running {
     let server = Server::bind(config).await.expect("server starts");
     let addr = server.local_addr().expect("bound");
     tokio::spawn(server.run());
