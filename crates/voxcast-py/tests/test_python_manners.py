@@ -1,6 +1,7 @@
 """The GIL is released while rendering; Ctrl-C stops a long render; images show themselves."""
 
 import _thread
+import signal
 import struct
 import threading
 import time
@@ -46,10 +47,22 @@ def test_ctrl_c_stops_a_long_render(slow):
     full_start = time.perf_counter()
     slow.render()
     full = time.perf_counter() - full_start
-    # Ctrl-C at 0.1 s, and once more at 0.5 s should the first not arrive: one CI run on a
-    # loaded machine saw the render finish without an interrupt (not reproduced since; the
-    # stop is still asserted well under the full render's time).
-    timers = [threading.Timer(t, _thread.interrupt_main) for t in (0.1, 0.5)]
+    # Ctrl-C at 0.1 s, and once more at 0.5 s only if the first has not been handled yet:
+    # one CI run on a loaded machine saw the render finish without an interrupt (not
+    # reproduced since). A second interrupt after the first was handled would be raised
+    # outside pytest.raises, so the handler records that it ran.
+    handled = threading.Event()
+
+    def on_interrupt(signum, frame):
+        handled.set()
+        raise KeyboardInterrupt
+
+    def again():
+        if not handled.is_set():
+            _thread.interrupt_main()
+
+    previous = signal.signal(signal.SIGINT, on_interrupt)
+    timers = [threading.Timer(0.1, _thread.interrupt_main), threading.Timer(0.5, again)]
     start = time.perf_counter()
     for timer in timers:
         timer.start()
@@ -58,6 +71,7 @@ def test_ctrl_c_stops_a_long_render(slow):
             slow.render()
     finally:
         timers[1].cancel()
+        signal.signal(signal.SIGINT, previous)
     stopped = time.perf_counter() - start
     print(f"a full render {full:.2f} s; interrupted after 0.1 s, stopped at {stopped:.2f} s")
     assert stopped < max(0.6 * full, 0.5)
