@@ -170,6 +170,8 @@ def main():
                     help="voxcast's --backend (bench/gpu.sh: gpu)")
     ap.add_argument("--vtk-mapper", choices=["fixed-point", "gpu"], default="fixed-point",
                     help="VTK's mapper (bench/gpu.sh: gpu, vtkGPUVolumeRayCastMapper)")
+    ap.add_argument("--gradients", choices=["on-the-fly", "precomputed", "auto"], default="auto",
+                    help="voxcast's --gradients in the shaded scenes (VTK precomputes its normals)")
     ap.add_argument("--size", default="512x512")
     ap.add_argument("--step", default="0.5")
     ap.add_argument("--azimuth", default="30")
@@ -254,7 +256,7 @@ def main():
             scene += ["--tf", tf]
             vtk_scene += ["--tf", tf]
         if shaded:
-            scene += ["--shading", "on", *SHADING]
+            scene += ["--shading", "on", *SHADING, "--gradients", args.gradients]
             vtk_scene += ["--shading", "on", *SHADING]
 
         bench_cmd = [args.voxcast, "bench", *scene, "--threads", str(args.threads),

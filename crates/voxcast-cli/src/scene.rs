@@ -54,6 +54,10 @@ fn flag_words(e: &SceneError) -> String {
         SceneError::NeedsShading => {
             "--ambient, --diffuse, --specular and --shininess need --shading on".into()
         }
+        SceneError::Needs { key, value, needs, needs_value } => {
+            let value = value.map(|v| format!(" {v}")).unwrap_or_default();
+            format!("--{key}{value} needs --{needs} {needs_value}")
+        }
         SceneError::RayCastOnly { key, strategy } => {
             format!("--{key} applies to --strategy raycast, not {strategy}")
         }
@@ -95,6 +99,7 @@ fn flag(feature: Feature) -> String {
         Feature::Traversal(t) => format!("--traversal {t}"),
         Feature::AdaptiveStep => "--adaptive-step".into(),
         Feature::Bricks => "--bricks on".into(),
+        Feature::PrecomputedGradients => "--gradients precomputed".into(),
     }
 }
 

@@ -343,3 +343,41 @@ fn bad_mode_options_are_one_line_and_exit_2() {
     refused(&["render", s, "--tf2d", bad.to_str().unwrap(), "-o", o], "bad2d.json");
     refused(&["render", s, "--mode", "nonesuch", "-o", o], "nonesuch");
 }
+
+#[test]
+fn gradients_flags_render_or_are_refused_with_the_flag_named() {
+    let dir = scratch("gradients");
+    let s = "phantom:marschner-lobb:32";
+    let out = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let (fly, pre, auto) = (out("fly.png"), out("pre.png"), out("auto.png"));
+    let render = |o: &str, extra: &[&str]| {
+        let mut args = vec!["render", s, "--size", "48x48", "--shading", "on", "-o", o];
+        args.extend_from_slice(extra);
+        ok(&voxcast(&args));
+        read_png(Path::new(o)).1
+    };
+    let a = render(&fly, &[]);
+    let b = render(&pre, &["--gradients", "precomputed"]);
+    let c = render(&auto, &["--gradients", "auto", "--gradient-budget", "1000000"]);
+    assert!(a != b, "--gradients precomputed had no effect");
+    assert_eq!(b, c, "auto within its budget is precomputed in an orthographic view");
+    let o = out("x.png");
+    let o = o.as_str();
+    refused(
+        &["render", s, "--gradients", "precomputed", "-o", o],
+        "--gradients precomputed needs --shading on",
+    );
+    refused(
+        &["render", s, "--shading", "on", "--gradient-budget", "10", "-o", o],
+        "--gradient-budget needs --gradients auto",
+    );
+    refused(
+        &["render", s, "--strategy", "splat", "--gradients", "auto", "-o", o],
+        "--gradients applies to --strategy raycast",
+    );
+    refused(
+        &["render", s, "--shading", "on", "--gradients", "precomputed", "--bricks", "on", "-o", o],
+        "--gradients precomputed with --bricks on",
+    );
+    refused(&["render", s, "--gradients", "nonesuch", "-o", o], "on-the-fly, precomputed, auto");
+}

@@ -24,7 +24,8 @@
 //! device.
 //!
 //! What it does not render yet it refuses before any work ([`Gpu::check`]): strategies other
-//! than ray casting, traversals other than uniform steps, the adaptive step, bricks,
+//! than ray casting, traversals other than uniform steps, the adaptive step, bricks, precomputed
+//! gradients (`auto` shades on the fly here),
 //! pre-integrated and 2D classification, slice mode. Empty-space skipping (which never
 //! changes an image) is done in post-classified DVR as the CPU does it: per frame, one bit
 //! per macrocell of the volume's min/max grid says whether the TF can see any value of the
@@ -370,6 +371,10 @@ impl Gpu {
         }
         if ray.bricks.is_some() {
             return refuse("rendering by bricks", Some(Feature::Bricks));
+        }
+        if ray.gradients == voxcast::render::Gradients::Precomputed {
+            let what = "precomputed gradients (gradients on the fly only)";
+            return refuse(what, Some(Feature::PrecomputedGradients));
         }
         match &settings.mode {
             Mode::Dvr(Classification::PreIntegrated) => {

@@ -29,6 +29,12 @@ pub fn scene_error(e: SceneError) -> PyErr {
         SceneError::NeedsShading => {
             value_error("ambient, diffuse, specular and shininess need shading=True")
         }
+        SceneError::Needs { key, value, needs, needs_value } => {
+            let given = value.map_or(keyword(key), |v| format!("{}='{v}'", keyword(key)));
+            let needs_value =
+                if *needs_value == "on" { "True".into() } else { format!("'{needs_value}'") };
+            value_error(format!("{given} needs {}={needs_value}", keyword(needs)))
+        }
         SceneError::RayCastOnly { key, strategy } => {
             value_error(format!("{} applies to strategy='raycast', not '{strategy}'", keyword(key)))
         }

@@ -34,6 +34,19 @@ pub enum SceneError {
     /// Shading coefficients without shading on.
     #[error("ambient, diffuse, specular and shininess need shading on")]
     NeedsShading,
+    /// A key (with a value, where it names one) that has an effect only when another key
+    /// has a value.
+    #[error("{key}{} needs {needs} {needs_value}", value.map(|v| format!(" {v}")).unwrap_or_default())]
+    Needs {
+        /// The key given.
+        key: &'static str,
+        /// Its value, where only that value needs the other key.
+        value: Option<&'static str>,
+        /// The key it needs.
+        needs: &'static str,
+        /// The value that key needs.
+        needs_value: &'static str,
+    },
     /// A ray-casting option with another strategy.
     #[error("{key} applies to the raycast strategy, not {strategy}")]
     RayCastOnly {

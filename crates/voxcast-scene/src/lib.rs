@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use voxcast::camera::Projection;
 use voxcast::composite::Background;
-use voxcast::render::{IsoSurface, ModeKind, Order, StrategyKind, Traversal};
+use voxcast::render::{Gradients, IsoSurface, ModeKind, Order, StrategyKind, Traversal};
 use voxcast::sample::Filter;
 use voxcast::volume::VoxelType;
 use voxcast_io::Endian;
@@ -133,6 +133,14 @@ pub struct Scene {
     #[cfg_attr(feature = "clap", arg(long, num_args = 0..=1, default_missing_value = "true", value_parser = parse::on_off))]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ray_packets: Option<bool>,
+    /// Shaded DVR ray casting: on-the-fly (central differences at every sample), precomputed (each voxel's normal, quantised to 16 bits, built once per volume; 2 bytes per voxel; a sample takes its nearest voxel's, as VTK does) or auto (precomputed for orthographic views within --gradient-budget) [default: on-the-fly]
+    #[cfg_attr(feature = "clap", arg(long))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gradients: Option<Gradients>,
+    /// The most bytes --gradients auto may give the precomputed normals [default: 1073741824]
+    #[cfg_attr(feature = "clap", arg(long))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gradient_budget: Option<u64>,
 
     /// Ray casting brick by brick, the partial images composited in visibility order (the same image; for tests and volumes split into parts), on or off [default: off, on with --brick]
     #[cfg_attr(feature = "clap", arg(long, num_args = 0..=1, default_missing_value = "true", value_parser = parse::on_off, help_heading = "Large data"))]

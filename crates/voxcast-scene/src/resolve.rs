@@ -9,7 +9,7 @@ use voxcast::camera::{AxisView, Camera, Orbit, Projection};
 use voxcast::classify::{auto_transfer, preset, unit_mismatch, AUTO};
 use voxcast::classify::{TransferFunction, TransferFunction2d};
 use voxcast::render::{capability, Classification, Clip, Mode, ModeKind, Plane, RayCasting};
-use voxcast::render::{Bricking, RenderSettings, Strategy, StrategyKind};
+use voxcast::render::{Bricking, Gradients, RenderSettings, Strategy, StrategyKind};
 use voxcast::render::{WorkEstimate, LONG_FRAME_SAMPLES};
 use voxcast::shade::BlinnPhong;
 use voxcast::volume::{Geometry, ValueRange, ValueSummary, DEFAULT_BRICK};
@@ -147,9 +147,31 @@ impl Scene {
             strategy: self.strategy()?,
         };
         settings.validate()?;
+        self.check_gradients(&settings)?;
         capability::check(settings.strategy.kind(), &settings, None)
             .map_err(voxcast::render::RenderError::from)?;
         Ok(settings)
+    }
+
+    /// Precomputed gradients need shading, and the budget is `auto`'s.
+    fn check_gradients(&self, settings: &RenderSettings) -> Result<(), SceneError> {
+        if self.gradients == Some(Gradients::Precomputed) && settings.shading.is_none() {
+            return Err(SceneError::Needs {
+                key: "gradients",
+                value: Some("precomputed"),
+                needs: "shading",
+                needs_value: "on",
+            });
+        }
+        if self.gradient_budget.is_some() && self.gradients != Some(Gradients::Auto) {
+            return Err(SceneError::Needs {
+                key: "gradient-budget",
+                value: None,
+                needs: "gradients",
+                needs_value: "auto",
+            });
+        }
+        Ok(())
     }
 
     /// Jitter's default: on for an orbit ray cast (its first samples offset per pixel, so
@@ -225,6 +247,8 @@ impl Scene {
             ("empty-space-skipping", self.empty_space_skipping.is_some()),
             ("adaptive-step", self.adaptive_step.is_some()),
             ("ray-packets", self.ray_packets.is_some()),
+            ("gradients", self.gradients.is_some()),
+            ("gradient-budget", self.gradient_budget.is_some()),
             ("bricks", self.bricks.is_some()),
             ("brick", self.brick.is_some()),
         ];
@@ -241,6 +265,8 @@ impl Scene {
             adaptive_step: self.adaptive_step.unwrap_or(d.adaptive_step),
             ray_packets: self.ray_packets.unwrap_or(d.ray_packets),
             bricks: self.bricking(),
+            gradients: self.gradients.unwrap_or(d.gradients),
+            gradient_budget: self.gradient_budget.unwrap_or(d.gradient_budget),
         }))
     }
 
@@ -448,6 +474,8 @@ impl Scene {
             out.empty_space_skipping = Some(r.empty_space_skipping);
             out.adaptive_step = Some(r.adaptive_step);
             out.ray_packets = Some(r.ray_packets);
+            out.gradients = Some(r.gradients);
+            out.gradient_budget = (r.gradients == Gradients::Auto).then_some(r.gradient_budget);
             out.bricks = Some(r.bricks.is_some());
             out.brick = r.bricks.map(|b| b.size);
         }

@@ -11,8 +11,8 @@ use voxcast::camera::{Camera, Orbit, Projection};
 use voxcast::classify::{TransferFunction, TransferFunction2d, Widget};
 use voxcast::phantom::Phantom;
 use voxcast::render::{
-    render, Bricking, Classification, Clip, Connectivity, CropBox, Feature, IsoSurface, Mode,
-    ModeKind, Order, Plane, RenderError, RenderSettings, Strategy, StrategyKind, Traversal,
+    render, Bricking, Classification, Clip, Connectivity, CropBox, Feature, Gradients, IsoSurface,
+    Mode, ModeKind, Order, Plane, RenderError, RenderSettings, Strategy, StrategyKind, Traversal,
     Unsupported,
 };
 use voxcast::sample::Filter;
@@ -145,6 +145,12 @@ fn with_feature(
             ray.bricks = Some(Bricking { size: 7, tint: false });
             s.strategy = Strategy::RayCast(ray);
         }
+        Feature::PrecomputedGradients => {
+            let Strategy::RayCast(mut ray) = s.strategy else { return None };
+            ray.gradients = Gradients::Precomputed;
+            s.strategy = Strategy::RayCast(ray);
+            s.shading = Some(BlinnPhong::default());
+        }
     }
     Some((s, projection))
 }
@@ -268,6 +274,24 @@ fn pairs_that_exclude_each_other_are_refused() {
             Projection::Orthographic,
             Feature::Bricks,
             Feature::Mode(ModeKind::Slice),
+        ),
+        (
+            RenderSettings {
+                shading: shaded,
+                ..ray(&|r| {
+                    r.bricks = Some(bricks);
+                    r.gradients = Gradients::Precomputed;
+                })
+            },
+            Projection::Orthographic,
+            Feature::PrecomputedGradients,
+            Feature::Bricks,
+        ),
+        (
+            RenderSettings { mode: Mode::Mip, ..ray(&|r| r.gradients = Gradients::Precomputed) },
+            Projection::Orthographic,
+            Feature::PrecomputedGradients,
+            Feature::Mode(ModeKind::Mip),
         ),
     ];
     for &kind in ModeKind::ALL {

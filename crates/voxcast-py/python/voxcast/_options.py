@@ -53,6 +53,12 @@ class RenderOptions(TypedDict, total=False):
     adaptive_step: OnOff
     #: Ray casting: eight rays at a time in SIMD lanes where the CPU has AVX2 [default: on].
     ray_packets: OnOff
+    #: Shaded DVR ray casting: normals computed at every sample, precomputed per voxel
+    #: (2 bytes each, nearest voxel's, as VTK does) or auto (precomputed for orthographic
+    #: views within gradient_budget) [default: on-the-fly].
+    gradients: Literal["on-the-fly", "precomputed", "auto"]
+    #: The most bytes gradients="auto" may give the precomputed normals [default: 1 GiB].
+    gradient_budget: int
     #: Ray casting brick by brick, partial images composited [default: off].
     bricks: OnOff
     #: Brick side in cells [default: 256].

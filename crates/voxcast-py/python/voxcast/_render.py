@@ -137,6 +137,8 @@ _KEYS: Dict[str, Any] = {
     "empty_space_skipping": ("empty-space-skipping", _bool),
     "adaptive_step": ("adaptive-step", _bool),
     "ray_packets": ("ray-packets", _bool),
+    "gradients": ("gradients", str),
+    "gradient_budget": ("gradient-budget", int),
     "bricks": ("bricks", _bool),
     "brick": ("brick", int),
     "lmip_threshold": ("lmip-threshold", float),
@@ -306,7 +308,7 @@ def render(volume: Union[Volume, Any], **options: Unpack[RenderOptions]) -> Imag
     anterior); ``size=(width, height)`` (default 512x512). Sampling: ``step`` (voxels
     of the smallest spacing, default 0.5), ``jitter`` (default on for orbit views), ``filter`` ("trilinear",
     "nearest"), ``order``, ``ert``, ``strategy``, ``traversal``, ``empty_space_skipping``,
-    ``adaptive_step``, ``ray_packets``, ``bricks``, ``brick``, ``preintegrated``,
+    ``adaptive_step``, ``ray_packets``, ``gradients``, ``gradient_budget``, ``bricks``, ``brick``, ``preintegrated``,
     ``tf2d``. Shading: ``shading=True`` with ``ambient``, ``diffuse``, ``specular``,
     ``shininess``. Clipping: ``crop=(x0, x1, y0, y1, z0, z1)`` in voxels and
     ``clip_planes`` ((x, y, z, a, b, c), world) — voxcast's x, y, z, as on the command

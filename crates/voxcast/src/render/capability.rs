@@ -46,6 +46,8 @@ pub enum Feature {
     AdaptiveStep,
     /// Ray casting brick by brick, the partial images composited ([`super::bricks`]).
     Bricks,
+    /// Ray casting's shaded DVR with precomputed normals ([`super::Gradients::Precomputed`]).
+    PrecomputedGradients,
 }
 
 impl Feature {
@@ -68,6 +70,7 @@ impl Feature {
                 Feature::Perspective,
                 Feature::AdaptiveStep,
                 Feature::Bricks,
+                Feature::PrecomputedGradients,
             ])
             .chain(traversals)
             .collect()
@@ -89,6 +92,7 @@ impl fmt::Display for Feature {
             Feature::Traversal(t) => write!(f, "the {t} traversal"),
             Feature::AdaptiveStep => f.write_str("the adaptive step"),
             Feature::Bricks => f.write_str("rendering by bricks"),
+            Feature::PrecomputedGradients => f.write_str("precomputed gradients"),
         }
     }
 }
@@ -124,7 +128,7 @@ impl StrategyKind {
         match (self, feature) {
             (S::RayCast, _) => true,
             // Ray casting's own options exist only under ray casting.
-            (_, F::Traversal(_) | F::AdaptiveStep | F::Bricks) => false,
+            (_, F::Traversal(_) | F::AdaptiveStep | F::Bricks | F::PrecomputedGradients) => false,
             (S::Splat, F::Mode(M::Dvr) | F::Shading | F::BackToFront | F::Perspective) => true,
             (S::Splat, _) => false,
             (S::Slice2d | S::Slice3d, F::Mode(m)) => !matches!(m, M::Iso | M::Slice),
@@ -143,8 +147,9 @@ impl StrategyKind {
 /// shading lights DVR and isosurfaces only; the adaptive step is for post-classified or 2D
 /// DVR with uniform steps; pre-integration bakes slabs of one length, so it needs uniform
 /// steps; ray templates are orthographic; bricks share out the uniform lattice's samples
-/// (no other traversal, no adaptive step) and have no slice mode. (Jitter in slice mode and the order of the
-/// order-free projections are accepted: they cannot change those images.)
+/// (no other traversal, no adaptive step) and have no slice mode; precomputed gradients
+/// shade DVR of a volume held whole (not bricks). (Jitter in slice mode and the order of
+/// the order-free projections are accepted: they cannot change those images.)
 pub fn excludes(option: Feature, with: Feature) -> bool {
     use Feature as F;
     match (option, with) {
@@ -155,6 +160,8 @@ pub fn excludes(option: Feature, with: Feature) -> bool {
         (F::Perspective, F::Traversal(Traversal::Template(_))) => true,
         // Bricks take the uniform lattice's samples; a slice is one sample per ray.
         (F::Bricks, F::Traversal(_) | F::AdaptiveStep | F::Mode(ModeKind::Slice)) => true,
+        (F::PrecomputedGradients, F::Mode(m)) => m != ModeKind::Dvr,
+        (F::PrecomputedGradients, F::Bricks) => true,
         _ => false,
     }
 }
@@ -187,6 +194,9 @@ pub fn features(settings: &RenderSettings, camera: Option<&Camera>) -> Vec<Featu
         }
         if ray.bricks.is_some() {
             used.push(Feature::Bricks);
+        }
+        if ray.gradients == super::Gradients::Precomputed {
+            used.push(Feature::PrecomputedGradients);
         }
     }
     used

@@ -11,6 +11,7 @@ use std::ops::ControlFlow;
 
 use super::iso::{crosses, refine, IsoSurface};
 use super::mode::MAX_ISOSURFACES;
+use super::normals::PrecomputedShading;
 use super::skip::Block;
 use crate::classify::lut::TransferLut;
 use crate::classify::preintegrated::PreintegratedLut;
@@ -167,6 +168,8 @@ impl Classify for Classify2d<'_> {
 pub(crate) struct Emission<'a, C, K> {
     pub classify: K,
     pub shading: Option<BlinnPhong>,
+    /// Shading with precomputed normals instead of the gradient at the sample.
+    pub normals: Option<&'a PrecomputedShading>,
     pub gradient_opacity: Option<&'a GradientOpacity>,
     pub world_gradient: WorldGradient,
     /// Gradients shorter than this count as vanished: no shading there.
@@ -206,7 +209,8 @@ impl<C: StartCompositor, K: Classify> Integrator for Emission<'_, C, K> {
         }
         let mut rgb = classified.rgba.truncate();
         // Gradients only where the sample is visible and something needs them.
-        if self.shading.is_some() || self.gradient_opacity.is_some() {
+        let on_the_fly = self.shading.is_some() && self.normals.is_none();
+        if on_the_fly || self.gradient_opacity.is_some() {
             let gradient =
                 classified.gradient.unwrap_or_else(|| self.world_gradient.at(sampler, p));
             let magnitude = gradient.length();
@@ -216,11 +220,14 @@ impl<C: StartCompositor, K: Classify> Integrator for Emission<'_, C, K> {
                     return ControlFlow::Continue(());
                 }
             }
-            if let Some(s) = &self.shading {
+            if let (Some(s), true) = (&self.shading, on_the_fly) {
                 if magnitude > self.min_gradient {
                     rgb = s.shade(rgb, gradient / magnitude, ray.light);
                 }
             }
+        }
+        if let (Some(s), Some(normals)) = (&self.shading, self.normals) {
+            rgb = normals.shade(s, rgb, p, ray.light);
         }
         compositor.add(rgb, alpha)
     }

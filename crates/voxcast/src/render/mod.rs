@@ -20,6 +20,7 @@ mod integrate;
 pub mod iso;
 pub mod lod;
 mod mode;
+mod normals;
 mod packet;
 pub mod progressive;
 pub mod raycast;
@@ -42,5 +43,7 @@ pub use mode::{Classification, Mode, ModeKind, MAX_ISOSURFACES};
 pub use packet::available as ray_packets_available;
 pub use renderer::{render, render_cancellable, render_with, Cpu, Renderer};
 pub use settings::{Limitation, Order, RenderError, RenderSettings, RenderStats, MIN_STEP};
-pub use strategy::{Connectivity, RayCasting, Strategy, StrategyKind, Traversal};
+pub use strategy::{
+    Connectivity, Gradients, RayCasting, Strategy, StrategyKind, Traversal, DEFAULT_GRADIENT_BUDGET,
+};
 pub use work::{WorkEstimate, LONG_FRAME_SAMPLES};

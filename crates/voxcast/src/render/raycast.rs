@@ -18,6 +18,7 @@ use super::integrate::{
     show_value, Classify, Classify2d, Emission, FirstHit, Integrator, PostClassify, PreIntegrate,
     Projection, RayContext, StartCompositor, WorldGradient,
 };
+use super::normals::PrecomputedShading;
 use super::skip::{SkipGrid, Superblocks};
 use super::Traversal;
 use super::{Classification, Mode, Order, RayCasting, RenderError, RenderSettings, RenderStats};
@@ -109,6 +110,8 @@ fn render_part(
     let space = RaySpace::new(part.grid, context.step, &settings.clip);
     let hits = hit_box(context.camera, &space);
     let volume = part.volume;
+    let whole = part.window.is_none() && !part.partial;
+    let normals = PrecomputedShading::for_frame(context, settings, &ray, volume, whole);
     let frame = Frame {
         context,
         camera: context.camera,
@@ -124,6 +127,7 @@ fn render_part(
         lattice,
         window: part.window,
         partial: part.partial,
+        normals: normals.as_ref(),
     };
     if let Some(rendered) = super::packet::try_render(&frame) {
         return rendered;
@@ -163,6 +167,8 @@ pub(super) struct Frame<'a> {
     /// Pixels as partial images ([`super::bricks`]): projections keep their reducer's
     /// state rather than its value through the TF.
     pub partial: bool,
+    /// Shaded DVR with precomputed normals ([`super::normals`]); `None` on the fly.
+    pub(crate) normals: Option<&'a PrecomputedShading>,
 }
 
 /// Associated RGBA pixels (row 0 at the top) and the frame's counts.
@@ -433,6 +439,7 @@ impl Frame<'_> {
         Emission {
             classify,
             shading: self.settings.shading,
+            normals: self.normals,
             gradient_opacity: self.context.transfer.gradient_opacity(),
             world_gradient: self.world_gradient(),
             min_gradient: self.min_gradient(),

@@ -47,6 +47,11 @@ pub struct RayCasting {
     /// Render brick by brick and composite the partial images (the same image, up to
     /// rounding; [`super::bricks`]); `None` renders the whole volume at once.
     pub bricks: Option<super::bricks::Bricking>,
+    /// Where shaded DVR takes its normals: computed at every sample, or precomputed once per
+    /// volume ([`Gradients`]).
+    pub gradients: Gradients,
+    /// The most memory (bytes) [`Gradients::Auto`] may give the precomputed normals.
+    pub gradient_budget: u64,
 }
 
 impl Default for RayCasting {
@@ -57,9 +62,38 @@ impl Default for RayCasting {
             adaptive_step: false,
             ray_packets: true,
             bricks: None,
+            gradients: Gradients::OnTheFly,
+            gradient_budget: DEFAULT_GRADIENT_BUDGET,
         }
     }
 }
+
+/// The default memory budget of [`Gradients::Auto`]: 1 GiB, the normals of 512 Mi voxels
+/// (2 bytes each).
+pub const DEFAULT_GRADIENT_BUDGET: u64 = 1 << 30;
+
+/// Where shaded DVR takes the normal of a sample (docs/conventions.md, "Precomputed
+/// gradients").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Gradients {
+    /// Central differences trilinearly interpolated at every visible sample (the
+    /// reference).
+    #[default]
+    OnTheFly,
+    /// Each voxel's central-difference direction quantised to 16 bits, built once per volume
+    /// and kept with it; a sample is shaded with its nearest voxel's normal, as VTK's
+    /// fixed-point ray caster does.
+    Precomputed,
+    /// Precomputed for orthographic views of volumes held whole whose normals fit the
+    /// budget; on the fly otherwise.
+    Auto,
+}
+
+choice!(Gradients, "gradients", [
+    Gradients::OnTheFly => "on-the-fly",
+    Gradients::Precomputed => "precomputed",
+    Gradients::Auto => "auto",
+]);
 
 /// A strategy without its options: what a request names and the capability table lists.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]

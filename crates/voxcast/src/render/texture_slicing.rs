@@ -252,6 +252,7 @@ impl Frame<'_> {
         Emission {
             classify,
             shading: self.settings.shading,
+            normals: None,
             gradient_opacity: self.context.transfer.gradient_opacity(),
             world_gradient: self.context.world_gradient,
             min_gradient: self.context.min_gradient,

@@ -4,6 +4,7 @@ mod bricks;
 mod cells;
 mod geometry;
 mod macrocells;
+mod normals;
 mod stats;
 mod storage;
 mod summary;
@@ -13,6 +14,7 @@ pub use bricks::{Brick, BrickError, BrickGrid, DEFAULT_BRICK};
 pub use cells::{corner_nodes, dual_grid};
 pub use geometry::{validate_dims, Geometry, MAX_VOXELS};
 pub use macrocells::{FineCells, Macrocells, FINE_CELL, FINE_MARGINS, MACROCELL, SUPERBLOCK};
+pub use normals::{EncodedNormals, NORMAL_BYTES_PER_VOXEL};
 pub use stats::{Histogram, Span, ValueRange};
 pub use storage::{VoxelBuffer, Voxels};
 pub use summary::{ValueSummary, SUMMARY_BINS};
@@ -147,6 +149,7 @@ struct Derived {
     fine_cells: OnceLock<Arc<FineCells>>,
     max_gradient: OnceLock<f64>,
     summary: OnceLock<Arc<ValueSummary>>,
+    normals: normals::NormalsCache,
 }
 
 impl PartialEq for Derived {
@@ -233,6 +236,18 @@ impl Volume {
     /// The value ranges of blocks of [`FINE_CELL`]³ cells, built on first use and kept.
     pub fn fine_cells(&self) -> Arc<FineCells> {
         self.derived.fine_cells.get_or_init(|| Arc::new(FineCells::build(self))).clone()
+    }
+
+    /// The precomputed gradient normals ([`EncodedNormals`]) for the gradient matrix `world`
+    /// and the vanishing threshold `min_gradient`: built on first use and kept with the
+    /// volume (one set: other inputs replace them).
+    pub fn encoded_normals(&self, world: glam::Mat3, min_gradient: f32) -> Arc<EncodedNormals> {
+        self.derived.normals.get(self, world, min_gradient)
+    }
+
+    /// True once precomputed normals are held with the volume.
+    pub fn has_encoded_normals(&self) -> bool {
+        self.derived.normals.is_some()
     }
 
     /// `f(self)`, computed on first use and kept: the largest central-difference gradient

@@ -688,7 +688,13 @@ unsafe fn composite<L: Lanes>(
     }
     let mut rgb = [channel(0), channel(1), channel(2)];
 
-    if let Some(shading) = &kernel.shading {
+    if let Some(normals) = &kernel.normals {
+        // SAFETY: AVX2 present; the indices and table as NormalLanes says.
+        let [a, s] = unsafe { nearest_shading(&kernel.grid, normals, p) };
+        for c in &mut rgb {
+            *c = _mm256_add_ps(_mm256_mul_ps(*c, a), s);
+        }
+    } else if let Some(shading) = &kernel.shading {
         // SAFETY: AVX2 present; `data` as for trace_lanes.
         let axis = unsafe { axis_gradient::<L>(kernel, data, p, visible) };
         // WorldGradient::at: the matrix's columns times the components, in glam's order.
@@ -735,6 +741,39 @@ unsafe fn composite<L: Lanes>(
         *acc = _mm256_add_ps(*acc, _mm256_mul_ps(w, c));
     }
     *alpha = _mm256_add_ps(*alpha, w);
+}
+
+/// The shading factors `[a, s]` of each lane's nearest voxel to `p` (clamped into the
+/// grid) from the precomputed normals.
+///
+/// # Safety
+/// AVX2 present; `normals.indices` holds one index per voxel of `g` and one spare, and the
+/// table 2¹⁶ entries.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn nearest_shading(g: &GridLanes, normals: &super::NormalLanes<'_>, p: &[F; 3]) -> [F; 2] {
+    let zero = _mm256_setzero_ps();
+    // Rounded to the nearest voxel (ties to even) within the grid.
+    let v = [0, 1, 2]
+        .map(|a| _mm256_cvtps_epi32(_mm256_min_ps(_mm256_max_ps(p[a], zero), splat(g.hi[a]))));
+    let index = _mm256_add_epi32(
+        _mm256_add_epi32(v[0], _mm256_mullo_epi32(_mm256_set1_epi32(g.rows[1]), v[1])),
+        _mm256_mullo_epi32(_mm256_set1_epi32(g.rows[2]), v[2]),
+    );
+    // SAFETY: the voxel is inside the grid, and the spare index after the last keeps the
+    // 32-bit read inside; every u16 indexes the 2¹⁶-entry table.
+    unsafe {
+        let n = _mm256_and_si256(
+            _mm256_i32gather_epi32::<2>(normals.indices.as_ptr().cast(), index),
+            _mm256_set1_epi32(0xffff),
+        );
+        let table = normals.table.as_ptr().cast::<i64>();
+        let (a, s) = adjacent_pairs(
+            _mm256_i32gather_epi64::<8>(table, _mm256_castsi256_si128(n)),
+            _mm256_i32gather_epi64::<8>(table, _mm256_extracti128_si256::<1>(n)),
+        );
+        [a, s]
+    }
 }
 
 /// Two table entries per lane from two 64-bit gathers (lanes 0–3, then 4–7), each element

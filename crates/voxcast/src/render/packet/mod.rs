@@ -220,6 +220,17 @@ pub(crate) struct Shading {
     pub min_gradient: f32,
 }
 
+/// Precomputed shading for an orthographic frame: each voxel's quantised normal index
+/// ([`crate::volume::EncodedNormals`]) and the frame's `[a, s]` per index
+/// ([`crate::shade::normal::ShadeTable`]), so that a sample's shaded colour is
+/// `rgb·a + s` of its nearest voxel.
+pub(crate) struct NormalLanes<'a> {
+    /// One index per voxel of the grid, and one spare.
+    pub indices: &'a [u16],
+    /// `[a, s]` per index (2¹⁶ entries).
+    pub table: &'a [[f32; 2]],
+}
+
 /// One frame's inputs to the kernel.
 pub(crate) struct Kernel<'a> {
     pub avx2: Avx2,
@@ -228,6 +239,9 @@ pub(crate) struct Kernel<'a> {
     pub lut: LutLanes,
     pub skip: Option<SkipLanes>,
     pub shading: Option<Shading>,
+    /// Shaded samples take their nearest voxel's precomputed normal instead of the
+    /// gradient on the fly.
+    pub normals: Option<NormalLanes<'a>>,
     /// Early ray termination: the opacity at which a lane stops (infinite: never).
     pub threshold: f32,
     /// The scalar sampler's axis gradient, for lanes at the border.
@@ -285,6 +299,8 @@ pub(super) fn try_render(frame: &Frame<'_>) -> Option<Rendered> {
         && !ray.adaptive_step
         && frame.context.transfer.gradient_opacity().is_none()
         && matches!(frame.volume.voxel_type(), VoxelType::U8 | VoxelType::U16)
+        // (Precomputed normals in a perspective view: each sample's own light, scalar.)
+        && frame.normals.is_none_or(|n| n.table().is_some())
         && grid_fits(frame, least);
     if !eligible {
         return None;
@@ -317,7 +333,11 @@ fn render_typed<T: crate::volume::Voxel>(
     let lut = frame.lut;
     let settings = frame.settings;
     let visible = |r: Span| lut.any_visible(r.min, r.max, 0);
+    let setup = ParallelSetup::new(frame.camera, &frame.space);
     let kernel = Kernel {
+        normals: frame
+            .normals
+            .and_then(|n| Some(NormalLanes { indices: n.indices(), table: n.table()?.entries() })),
         avx2,
         voxels,
         grid: GridLanes::of(&grid),
@@ -337,7 +357,7 @@ fn render_typed<T: crate::volume::Voxel>(
             settings.early_ray_termination
         },
         border_gradient: &border,
-        setup: ParallelSetup::new(frame.camera, &frame.space),
+        setup,
         offset: frame.window.map(|w| w.offset),
     };
     frame.march_tiles(|x0, y0, x1, y1| trace_tile(frame, &kernel, [x0, y0, x1, y1]))

@@ -54,7 +54,7 @@
 
 mod composite;
 mod factor;
-pub mod normal;
+pub use crate::shade::normal;
 mod rle;
 mod warp;
 

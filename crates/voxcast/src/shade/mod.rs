@@ -5,6 +5,8 @@
 //! flipped towards the viewer, as VTK's volume mappers do), so
 //! `C = C_tf·(k_a + k_d·|N·L|) + k_s·|N·L|^n` (Blinn 1977; Phong 1975).
 
+pub mod normal;
+
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
