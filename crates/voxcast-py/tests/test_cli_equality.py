@@ -59,6 +59,16 @@ def test_every_native_type_equals_the_cli(tmp_path, cli, dtype):
     assert image.to_png() == (tmp_path / "cli.png").read_bytes()
 
 
+def test_precomputed_gradients_equal_the_cli(tmp_path, cli, shepp):
+    raw = write_raw(tmp_path, shepp)
+    flags = ["--shading", "on", "--gradients", "precomputed", "--azimuth", "20", "--size", "64x64"]
+    cli("render", *raw, *flags, "-o", tmp_path / "cli.png")
+    image = voxcast.render(shepp, shading=True, gradients="precomputed", azimuth=20, size=64)
+    assert image.to_png() == (tmp_path / "cli.png").read_bytes()
+    fly = voxcast.render(shepp, shading=True, azimuth=20, size=64)
+    assert fly.to_png() != image.to_png()
+
+
 def test_spacing_and_axes_xyz_equal_the_cli(tmp_path, cli, shepp):
     """A (x, y, z) Fortran-ordered array with spacing per axis: read in place, the same frame
     as the raw file with --spacing."""

@@ -4,6 +4,8 @@
 //!   --save-scene` and the viewer's export. Every key of version 1 keeps its name, form and
 //!   meaning in version 2, so a version-1 file is read as it is.
 //! - **2**: adds the `version` key, which [`crate::Scene::explicit`] writes.
+//! - **3**: adds ray casting's `gradients` and `gradient-budget`; every key of version 2
+//!   keeps its meaning (a file without `gradients` shades on the fly, as before).
 //!
 //! A file newer than [`SCENE_VERSION`] is refused rather than half read.
 
@@ -12,7 +14,7 @@ use serde_json::Value;
 use crate::{Scene, SceneError};
 
 /// The scene-file version this build writes and the newest it reads.
-pub const SCENE_VERSION: u32 = 2;
+pub const SCENE_VERSION: u32 = 3;
 
 /// Brings a scene file's JSON to [`SCENE_VERSION`].
 fn migrate(mut value: Value) -> Result<Value, SceneError> {
@@ -25,7 +27,7 @@ fn migrate(mut value: Value) -> Result<Value, SceneError> {
     if found > u64::from(SCENE_VERSION) {
         return Err(SceneError::Version { found, supported: SCENE_VERSION });
     }
-    // 1 → 2: the keys are unchanged; the version is stamped.
+    // 1 → 2 → 3: the keys are unchanged; the version is stamped.
     if let Some(object) = value.as_object_mut() {
         object.insert("version".into(), Value::from(SCENE_VERSION));
     }
@@ -67,8 +69,10 @@ mod tests {
         let scene = Scene::from_json_str(v1).unwrap();
         assert_eq!(scene.version, Some(SCENE_VERSION));
         assert_eq!(scene.iso[0].value, 3.0);
-        let newer = r#"{"version": 3, "step": 1}"#;
-        assert!(matches!(Scene::from_json_str(newer), Err(SceneError::Version { found: 3, .. })));
+        let v2 = r#"{"version": 2, "shading": true}"#;
+        assert_eq!(Scene::from_json_str(v2).unwrap().gradients, None);
+        let newer = r#"{"version": 4, "step": 1}"#;
+        assert!(matches!(Scene::from_json_str(newer), Err(SceneError::Version { found: 4, .. })));
         assert!(Scene::from_json_str(r#"{"version": "two"}"#).is_err());
     }
 }

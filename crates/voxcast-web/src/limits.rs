@@ -84,6 +84,31 @@ impl Limits {
         Ok(())
     }
 
+    /// Caps a frame's precomputed gradients (2 bytes per voxel of a volume on `grid`, kept
+    /// with it) at [`Limits::max_volume_bytes`]: `precomputed` for a volume whose normals
+    /// would take more is refused (400), and an `auto` budget above it is lowered to it.
+    pub fn cap_gradients(
+        &self,
+        settings: &mut voxcast::render::RenderSettings,
+        grid: &voxcast::volume::Geometry,
+    ) -> Result<(), ApiError> {
+        use voxcast::render::{Gradients, Strategy};
+        let Strategy::RayCast(ray) = &mut settings.strategy else { return Ok(()) };
+        let cap = self.max_volume_bytes;
+        let need = voxcast::volume::EncodedNormals::bytes_for(grid);
+        match ray.gradients {
+            Gradients::Precomputed if need > cap => Err(ApiError::bad_request(format!(
+                "precomputed gradients of this volume take {need} bytes, over the server's \
+                 limit of {cap} (max-volume-bytes): use gradients on-the-fly or auto"
+            ))),
+            Gradients::Auto => {
+                ray.gradient_budget = ray.gradient_budget.min(cap);
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+
     /// Checks a frame's work against [`Limits::max_samples_per_frame`] (413 past it, saying
     /// the budget).
     pub fn check_work(

@@ -286,9 +286,10 @@ async fn prepare(s: &AppState, req: &FrameRequest) -> Result<Prepared, ApiError>
     let size = scene.image_size(finest).map_err(bad)?;
     s.limits.check_size(size.0, size.1)?;
     let tf_text = req.tf.as_ref().map(Value::to_string);
-    let frame = scene
+    let mut frame = scene
         .resolve_parts(finest, &entry.range, Some(&entry.summary), tf_text.as_deref())
         .map_err(bad)?;
+    s.limits.cap_gradients(&mut frame.settings, finest)?;
     Ok(Prepared { entry, scene, frame })
 }
 

@@ -16,7 +16,7 @@ const REFINE_MS = 250; // asking again for a full frame whose level is being rea
 const ORBIT_DEG_PER_PX = 0.4;
 
 const DEFAULTS = {
-  volume: '', mode: 'dvr', step: 0.5, shading: false, background: 'black',
+  volume: '', mode: 'dvr', step: 0.5, shading: false, gradients: 'on-the-fly', background: 'black',
   projection: 'orthographic', size: 512, reduce: 4, coarse: true, flatDrag: true, coarseLevel: true,
   format: 'jpeg', quality: 85,
   // An oblique first view, jittered (no wood-grain rings), as the CLI's orbits are.
@@ -80,6 +80,8 @@ function frameRequest(full, n) {
   };
   // While dragging, optionally unshaded: no gradients, the cost that dominates shaded DVR.
   if (hasShading(state.mode)) scene.shading = full || !state.flatDrag ? state.shading : false;
+  // Where shaded DVR takes its normals (ray casting's; refused without shading).
+  if (scene.shading && state.mode === 'dvr' && state.gradients !== 'on-the-fly') scene.gradients = state.gradients;
   const req = { scene, tf: editor.tf, format: full ? state.format : 'jpeg', quality: state.quality, client, seq: n };
   // While dragging, optionally a coarse level of detail (the server picks it).
   if (!full && state.coarseLevel) req.interacting = true;
@@ -273,6 +275,7 @@ function bindControls() {
   on('mode', 'change', () => switchMode($('mode').value));
   on('step', 'change', () => { const v = parseFloat($('step').value); if (v > 0) state.step = v; requestFrame(false); });
   on('shading', 'change', () => { state.shading = $('shading').checked; requestFrame(false); });
+  on('gradients', 'change', () => { state.gradients = $('gradients').value; requestFrame(false); });
   on('jitter', 'change', () => { state.jitter = $('jitter').checked; requestFrame(false); });
   on('background', 'change', () => { state.background = $('background').value; requestFrame(false); });
   on('projection', 'change', () => { state.projection = $('projection').value; requestFrame(false); });
@@ -296,6 +299,8 @@ function syncControls() {
   $('step').value = state.step;
   $('shading').checked = state.shading;
   $('shading').disabled = !hasShading(state.mode);
+  $('gradients').value = state.gradients;
+  $('gradients').disabled = state.mode !== 'dvr';
   $('jitter').checked = state.jitter;
   $('background').value = state.background;
   $('projection').value = state.projection;

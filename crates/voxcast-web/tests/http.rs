@@ -5,7 +5,7 @@
 mod common;
 
 use common::{get, post, request, start};
-use serde_json::json;
+use serde_json::{json, Value};
 use std::time::{Duration, Instant};
 use voxcast_testkit::scratch;
 use voxcast_web::Limits;
@@ -298,4 +298,34 @@ async fn damaged_and_oversized_volumes_answer_errors_and_the_server_goes_on() {
     assert_eq!(ok.status, 200, "{}", ok.text());
     let frame = post(s.addr, "/api/render", &json!({"scene": {"size": "32x32"}})).await;
     assert_eq!(frame.status, 200, "{}", frame.text());
+}
+
+/// Precomputed normals take 2 bytes per voxel, kept with the volume: `precomputed` for more
+/// than the server's voxel cap is a 400 that says so; `auto`'s budget is lowered to the cap
+/// (so auto shades on the fly there, as a budget below the need does); within the cap it is
+/// drawn.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn precomputed_gradients_are_capped_by_the_volume_limit() {
+    // The phantom's normals take (24³ + 1) · 2 = 27650 bytes.
+    let frame = |extra: Value| {
+        let mut scene = json!({"size": "32x32", "shading": true, "preset": "grey"});
+        scene.as_object_mut().unwrap().extend(extra.as_object().unwrap().clone());
+        json!({ "scene": scene, "format": "png" })
+    };
+    let small =
+        start("phantom:sphere:24", None, Limits { max_volume_bytes: 20_000, ..Limits::default() })
+            .await;
+    let r = post(small.addr, "/api/render", &frame(json!({"gradients": "precomputed"}))).await;
+    assert_eq!(r.status, 400, "{}", r.text());
+    assert!(r.text().contains("27650 bytes, over the server's limit"), "{}", r.text());
+    let fly = post(small.addr, "/api/render", &frame(json!({}))).await;
+    let auto = post(small.addr, "/api/render", &frame(json!({"gradients": "auto"}))).await;
+    assert_eq!((fly.status, auto.status), (200, 200), "{}", auto.text());
+    assert!(fly.body == auto.body, "auto over the cap shades on the fly");
+    let big = start("phantom:sphere:24", None, Limits::default()).await;
+    let pre = post(big.addr, "/api/render", &frame(json!({"gradients": "precomputed"}))).await;
+    let auto = post(big.addr, "/api/render", &frame(json!({"gradients": "auto"}))).await;
+    assert_eq!((pre.status, auto.status), (200, 200), "{}", pre.text());
+    assert!(pre.body == auto.body, "auto within the cap is precomputed (orthographic)");
+    assert!(pre.body != fly.body, "precomputed had no effect");
 }

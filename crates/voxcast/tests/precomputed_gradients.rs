@@ -11,7 +11,7 @@
 //!   levels of RGB: here mean ≤ 1.5 and max ≤ 48 on the Marschner–Lobb phantom 64³ (measured:
 //!   mean 1.0–1.2, max 31–37, orthographic and perspective, uniform and DDA);
 //!   docs/conventions.md, "Precomputed gradients", states the bound for real data, mean ≤ 2.5
-//!   and max ≤ 140 (measured on ML 256³, tooth and walnut at 512²: mean 0.7–2.1, max 74–129);
+//!   and max ≤ 140 (measured on ML 256³, tooth and walnut at 512²: mean 0.55–1.28, max 26–99);
 //! - each voxel's stored normal is within 0.6° of its central-difference direction;
 //! - the volume keeps one set of normals, built once, reused by later frames;
 //! - `Auto` is precomputed for orthographic views within the budget, on the fly otherwise.
@@ -125,7 +125,7 @@ fn auto_chooses_by_the_budget_and_the_projection() {
     let (volume, tf) = marschner_lobb(40, VoxelType::U16);
     let ortho = camera(&volume, Projection::Orthographic, 48);
     let persp = camera(&volume, Projection::Perspective, 48);
-    let need = EncodedNormals::bytes_for(&volume);
+    let need = EncodedNormals::bytes_for(volume.geometry());
     assert_eq!(need, (40 * 40 * 40 + 1) * 2);
     let auto =
         |budget: u64| shaded(Gradients::Auto).with_ray_casting(|r| r.gradient_budget = budget);
@@ -164,7 +164,7 @@ fn the_volume_keeps_one_set_of_normals() {
     assert!(std::sync::Arc::ptr_eq(&a, &b), "built twice for the same inputs");
     let c = volume.encoded_normals(world, 0.25);
     assert!(!std::sync::Arc::ptr_eq(&a, &c));
-    assert_eq!(c.bytes(), EncodedNormals::bytes_for(&volume));
+    assert_eq!(c.bytes(), EncodedNormals::bytes_for(volume.geometry()));
 }
 
 #[test]

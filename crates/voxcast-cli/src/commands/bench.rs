@@ -143,8 +143,8 @@ impl BenchCommand {
 }
 
 /// What a strategy builds once and keeps across frames: shear-warp's classified, run-length
-/// encoded volume (rebuilt when the transfer function changes) and Fourier's 3D spectrum
-/// (once per volume). The frames are timed without it, as an interactive session would run
+/// encoded volume (rebuilt when the transfer function changes), Fourier's 3D spectrum
+/// (once per volume) and ray casting's precomputed gradients (once per volume). The frames are timed without it, as an interactive session would run
 /// them; its time is reported apart.
 enum Prepared<'a> {
     Each,
@@ -180,6 +180,12 @@ impl<'a> Prepared<'a> {
                 let options = FourierOptions::default();
                 Prepared::Fourier(Box::new(FourierVolume::build(volume, &options, None)?))
             }
+            Strategy::RayCast(_) => {
+                if !voxcast::render::precompute_gradients(volume, camera, tf, settings) {
+                    return Ok((Prepared::Each, None));
+                }
+                Prepared::Each
+            }
             _ => return Ok((Prepared::Each, None)),
         };
         Ok((prepared, Some(start.elapsed().as_secs_f64() * 1e3)))
@@ -190,6 +196,7 @@ impl<'a> Prepared<'a> {
         match strategy {
             Strategy::ShearWarp => "classification and run-length encoding",
             Strategy::Fourier => "3D FFT of the padded volume",
+            Strategy::RayCast(_) => "precomputed gradients (normals per voxel)",
             _ => "setup",
         }
     }

@@ -40,6 +40,7 @@ pub use clip::{Clip, ClipError, CropBox, Plane};
 pub use context::{FrameContext, FrameTables};
 pub use iso::IsoSurface;
 pub use mode::{Classification, Mode, ModeKind, MAX_ISOSURFACES};
+pub use normals::precompute_gradients;
 pub use packet::available as ray_packets_available;
 pub use renderer::{render, render_cancellable, render_with, Cpu, Renderer};
 pub use settings::{Limitation, Order, RenderError, RenderSettings, RenderStats, MIN_STEP};

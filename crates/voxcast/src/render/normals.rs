@@ -27,6 +27,23 @@ use crate::shade::normal::{decode, ShadeTable, NO_NORMAL};
 use crate::shade::BlinnPhong;
 use crate::volume::{EncodedNormals, Volume};
 
+/// Builds the precomputed normals a CPU ray-cast frame of `volume` through `camera` with
+/// `settings` would use, and keeps them with the volume, ahead of the first frame (what an
+/// interactive session or a benchmark does once); false when such a frame shades on the fly.
+pub fn precompute_gradients(
+    volume: &Volume,
+    camera: &crate::camera::Camera,
+    transfer: &crate::classify::TransferFunction,
+    settings: &RenderSettings,
+) -> bool {
+    let Some(ray) = settings.strategy.ray_casting() else { return false };
+    if ray.bricks.is_some() {
+        return false;
+    }
+    let context = FrameContext::new(volume, camera, transfer, settings, None);
+    PrecomputedShading::for_frame(&context, settings, &ray, volume, true).is_some()
+}
+
 /// A frame's precomputed shading: the volume's normals, and the frame's shading table where
 /// the view is orthographic.
 pub(crate) struct PrecomputedShading {
@@ -58,7 +75,7 @@ impl PrecomputedShading {
             Gradients::OnTheFly => false,
             Gradients::Precomputed => true,
             Gradients::Auto => {
-                orthographic && EncodedNormals::bytes_for(volume) <= ray.gradient_budget
+                orthographic && EncodedNormals::bytes_for(volume.geometry()) <= ray.gradient_budget
             }
         };
         if !precomputed {

@@ -20,21 +20,42 @@ pub const NO_NORMAL: u16 = u16::MAX;
 /// Levels per axis of the hemi-octahedral grid.
 const LEVELS: u16 = 255;
 
-/// The index of the unit vector `n` (either sign), or [`NO_NORMAL`] when `n` is not finite.
+/// The index of the direction of `n` (either sign; `n` need not be unit length), or
+/// [`NO_NORMAL`] when `n` is not finite or zero.
 pub fn encode(n: Vec3) -> u16 {
     if !n.is_finite() {
         return NO_NORMAL;
     }
     let n = if n.z < 0.0 { -n } else { n };
-    let l1 = n.x.abs() + n.y.abs() + n.z;
+    let mut l1 = n.x.abs() + n.y.abs() + n.z;
+    let n = if l1.is_finite() {
+        n
+    } else {
+        // (Components near f32::MAX: scaled down first, the direction unchanged.)
+        let scaled = n / n.abs().max_element();
+        l1 = scaled.x.abs() + scaled.y.abs() + scaled.z;
+        scaled
+    };
     if l1 <= 0.0 {
         return NO_NORMAL;
     }
     let (px, py) = (n.x / l1, n.y / l1);
     // Rotate the diamond |x| + |y| ≤ 1 onto the square [−1, 1]².
     let (s, t) = (px + py, px - py);
-    let q = |x: f32| (((x.clamp(-1.0, 1.0) + 1.0) * 0.5 * (LEVELS - 1) as f32).round()) as u16;
+    let q = |x: f32| round_non_negative((x.clamp(-1.0, 1.0) + 1.0) * 0.5 * (LEVELS - 1) as f32);
     q(s) * LEVELS + q(t)
+}
+
+/// `x.round() as u16` for `0 ≤ x < 2¹⁶`, without the library call that `f32::round` is on
+/// a baseline x86-64 (the difference `x − ⌊x⌋` is exact there).
+#[inline(always)]
+fn round_non_negative(x: f32) -> u16 {
+    let whole = x as u16;
+    if x - whole as f32 >= 0.5 {
+        whole + 1
+    } else {
+        whole
+    }
 }
 
 /// The unit vector of index `index` (on the hemisphere `z ≥ 0`); `None` for indices that
@@ -111,6 +132,11 @@ mod tests {
         }
         assert!(worst < 0.6, "worst error {worst}°");
         assert_eq!(encode(Vec3::new(f32::NAN, 0.0, 1.0)), NO_NORMAL);
+        assert_eq!(encode(Vec3::ZERO), NO_NORMAL);
+        // Any length: the direction is what is encoded.
+        let n = Vec3::new(0.31, -0.52, 0.79);
+        assert_eq!(encode(n * 1e-30), encode(n.normalize()));
+        assert_eq!(encode(n * 3e38), encode(n.normalize()));
         assert!(decode(NO_NORMAL).is_none());
     }
 

@@ -15,7 +15,7 @@ use std::sync::{Arc, Mutex};
 use glam::{Mat3, Vec3};
 use rayon::prelude::*;
 
-use super::{Volume, Voxel};
+use super::{Geometry, Volume, Voxel};
 use crate::shade::normal::{self, NO_NORMAL};
 
 /// Bytes per voxel of the precomputed normals.
@@ -84,9 +84,10 @@ impl NormalsCache {
 }
 
 impl EncodedNormals {
-    /// The bytes the normals of `volume` take: what a memory budget is compared with.
-    pub fn bytes_for(volume: &Volume) -> u64 {
-        (volume.geometry().voxel_count() as u64 + 1) * NORMAL_BYTES_PER_VOXEL
+    /// The bytes the normals of a volume on `grid` take: what a memory budget is compared
+    /// with.
+    pub fn bytes_for(grid: &Geometry) -> u64 {
+        (grid.voxel_count() as u64 + 1) * NORMAL_BYTES_PER_VOXEL
     }
 
     /// The normals of `volume`: `world` maps a per-axis gradient to world space, and
@@ -105,36 +106,36 @@ impl EncodedNormals {
         world: Mat3,
         min_gradient: f32,
     ) -> Vec<u16> {
-        let [nx, ny, _] = dims;
+        let [nx, ny, nz] = dims;
         let (sy, sz) = (nx, nx * ny);
-        let spacing = spacing.map(|s| s as f32);
-        let at = |i: usize, j: usize, k: usize| data[i + sy * j + sz * k].to_f32();
+        // Central differences, one-sided at the border, zero along an axis of one voxel
+        // (Sampler::axis_gradient at a voxel centre): the difference of the neighbours
+        // `lo`, `hi` times 1 / ((hi − lo)·spacing).
+        let neighbours = |p: usize, n: usize, spacing: f64| {
+            let (lo, hi) = (p.saturating_sub(1), (p + 1).min(n - 1));
+            let factor = if hi > lo { (1.0 / ((hi - lo) as f64 * spacing)) as f32 } else { 0.0 };
+            (lo, hi, factor)
+        };
+        let x: Vec<(usize, usize, f32)> = (0..nx).map(|i| neighbours(i, nx, spacing[0])).collect();
         let mut indices = vec![NO_NORMAL; data.len() + 1];
         indices[..data.len()].par_chunks_mut(sz).enumerate().for_each(|(k, slice)| {
-            for j in 0..ny {
-                for i in 0..nx {
-                    // Central differences, one-sided at the border, zero along an axis of
-                    // one voxel (Sampler::axis_gradient at a voxel centre).
-                    let p = [i, j, k];
-                    let axis = Vec3::from(std::array::from_fn(|a| {
-                        let n = dims[a];
-                        if n <= 1 {
-                            return 0.0;
-                        }
-                        let (lo, hi) = (p[a].saturating_sub(1), (p[a] + 1).min(n - 1));
-                        let (mut qa, mut qb) = (p, p);
-                        qa[a] = lo;
-                        qb[a] = hi;
-                        let d = at(qb[0], qb[1], qb[2]) - at(qa[0], qa[1], qa[2]);
-                        d / ((hi - lo) as f32 * spacing[a])
-                    }));
+            let (klo, khi, fz) = neighbours(k, nz, spacing[2]);
+            for (j, out) in slice.chunks_exact_mut(sy).enumerate() {
+                let (jlo, jhi, fy) = neighbours(j, ny, spacing[1]);
+                let row = |j: usize, k: usize| &data[j * sy + k * sz..][..nx];
+                let (here, down, up) = (row(j, k), row(jlo, k), row(jhi, k));
+                let (back, front) = (row(j, klo), row(j, khi));
+                for (i, (out, &(ilo, ihi, fx))) in out.iter_mut().zip(&x).enumerate() {
+                    let d =
+                        |a: &[T], b: &[T], ia: usize, ib: usize| b[ib].to_f32() - a[ia].to_f32();
+                    let axis = Vec3::new(
+                        d(here, here, ilo, ihi) * fx,
+                        d(down, up, i, i) * fy,
+                        d(back, front, i, i) * fz,
+                    );
                     let g = world * axis;
-                    let magnitude = g.length();
-                    slice[j * sy + i] = if magnitude > min_gradient {
-                        normal::encode(g / magnitude)
-                    } else {
-                        NO_NORMAL
-                    };
+                    // (The encoder divides by the L1 norm: no need to normalise first.)
+                    *out = if g.length() > min_gradient { normal::encode(g) } else { NO_NORMAL };
                 }
             }
         });
