@@ -9,6 +9,7 @@ macro_rules! outln {
     }};
 }
 
+mod allocator;
 mod backend;
 mod commands;
 #[cfg(feature = "mpi")]
@@ -55,6 +56,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    allocator::keep_frame_buffers();
     #[cfg(feature = "mpi")]
     if distributed::launched_by_mpirun() {
         return distributed::main();

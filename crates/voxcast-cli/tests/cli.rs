@@ -3,7 +3,7 @@
 
 mod common;
 use common::{ok, refused, voxcast};
-use voxcast_testkit::{data_dir, read_png, scratch};
+use voxcast_testkit::{data_dir, read_png, run_measured, scratch};
 
 use std::path::Path;
 
@@ -380,4 +380,25 @@ fn gradients_flags_render_or_are_refused_with_the_flag_named() {
         "--gradients precomputed with --bricks on",
     );
     refused(&["render", s, "--gradients", "nonesuch", "-o", o], "on-the-fly, precomputed, auto");
+}
+
+/// Frame after frame, a process reuses the memory its last frame freed (src/allocator.rs):
+/// with glibc's default thresholds each 256² frame on one thread touched some 480 pages
+/// afresh (2 000 at 512², 2–5 % of a small volume's frame).
+#[test]
+fn later_frames_touch_no_new_pages() {
+    let faults = |frames: &str| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_voxcast"));
+        c.args(["bench", "phantom:marschner-lobb:32", "--size", "256x256", "--threads", "1"]);
+        c.args(["--frames", frames]);
+        let m = run_measured(&mut c).unwrap();
+        assert!(m.status.success(), "{}", String::from_utf8_lossy(&m.stderr));
+        m.minor_faults
+    };
+    let (two, ten) = (faults("2"), faults("10"));
+    let per_frame = ten.saturating_sub(two) as f64 / 8.0;
+    println!("minor page faults: {two} in 2 frames, {ten} in 10 ({per_frame:.1} per later frame)");
+    if cfg!(all(target_os = "linux", target_env = "gnu")) {
+        assert!(per_frame <= 32.0, "{per_frame} page faults per frame");
+    }
 }

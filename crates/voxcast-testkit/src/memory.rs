@@ -1,4 +1,4 @@
-//! Peak memory of a child process, as the operating system measures it.
+//! Peak memory (and page faults) of a child process, as the operating system measures it.
 //!
 //! The one `unsafe` call of this crate: `wait4`, which reaps the child and fills in its
 //! resource usage (`ru_maxrss`, its peak resident set in KiB on Linux).
@@ -19,6 +19,8 @@ pub struct Measured {
     pub stderr: Vec<u8>,
     /// Its peak resident memory in bytes (`ru_maxrss` of `wait4`).
     pub peak_bytes: u64,
+    /// The page faults it took without reading a file (`ru_minflt`): pages touched afresh.
+    pub minor_faults: u64,
 }
 
 /// Runs `command` to its end with its output captured, and measures its peak resident
@@ -48,5 +50,6 @@ pub fn run_measured(command: &mut Command) -> std::io::Result<Measured> {
         return Err(std::io::Error::last_os_error());
     }
     let peak_bytes = (usage.ru_maxrss.max(0) as u64) * 1024;
-    Ok(Measured { status: ExitStatus::from_raw(status), stdout, stderr, peak_bytes })
+    let minor_faults = usage.ru_minflt.max(0) as u64;
+    Ok(Measured { status: ExitStatus::from_raw(status), stdout, stderr, peak_bytes, minor_faults })
 }

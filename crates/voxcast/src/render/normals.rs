@@ -3,8 +3,9 @@
 //! nearest voxel, read from the volume's [`EncodedNormals`], instead of the trilinearly
 //! interpolated central differences at the sample. In an orthographic view the light is one
 //! direction for every ray, so the frame bakes Blinn–Phong per normal index once
-//! ([`ShadeTable`]) and a shaded colour is `rgb·a + s`; in a perspective view each sample
-//! decodes its voxel's normal and shades with its own ray's light.
+//! ([`ShadeTable`], packed to 32 bits per entry: [`PackedShadeTable`]) and a shaded
+//! colour is `rgb·a + s`; in a perspective view each sample decodes its voxel's normal and
+//! shades with its own ray's light.
 //!
 //! The nearest voxel of a sample at `p` (voxel coordinates) is `p` clamped into the grid
 //! and rounded half to even on each axis: the rule the packet kernel's conversion follows,
@@ -23,7 +24,7 @@ use glam::Vec3;
 use super::mode::Mode;
 use super::strategy::{Gradients, RayCasting};
 use super::{FrameContext, RenderSettings};
-use crate::shade::normal::{decode, ShadeTable, NO_NORMAL};
+use crate::shade::normal::{decode, PackedShadeTable, ShadeTable, NO_NORMAL};
 use crate::shade::BlinnPhong;
 use crate::volume::{EncodedNormals, Volume};
 
@@ -48,8 +49,9 @@ pub fn precompute_gradients(
 /// the view is orthographic.
 pub(crate) struct PrecomputedShading {
     normals: Arc<EncodedNormals>,
-    /// `[a, s]` per normal index for the frame's one light direction (orthographic views).
-    table: Option<ShadeTable>,
+    /// `[a, s]` per normal index for the frame's one light direction (orthographic views),
+    /// packed to 32 bits.
+    table: Option<PackedShadeTable>,
     /// The largest voxel coordinate per axis.
     hi: [f32; 3],
     /// Voxels per row and per slice.
@@ -85,7 +87,7 @@ impl PrecomputedShading {
         // The light of an orthographic view: every ray's, as the ray caster takes it.
         let table = orthographic.then(|| {
             let light = -context.camera.ray(0, 0).dir.as_vec3();
-            ShadeTable::new(&shading, light)
+            PackedShadeTable::new(&ShadeTable::new(&shading, light))
         });
         let [nx, ny, nz] = volume.dims();
         Some(PrecomputedShading {
@@ -102,7 +104,7 @@ impl PrecomputedShading {
     }
 
     /// The frame's `[a, s]` per normal index; `None` in a perspective view.
-    pub(crate) fn table(&self) -> Option<&ShadeTable> {
+    pub(crate) fn table(&self) -> Option<&PackedShadeTable> {
         self.table.as_ref()
     }
 

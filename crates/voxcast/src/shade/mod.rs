@@ -50,7 +50,7 @@ impl BlinnPhong {
 /// `x^n` for x in [0, 1]: by repeated squaring where n is a whole number up to 64 (the
 /// usual shininess; a few multiplications instead of `powf`'s exp and log), else `powf`.
 #[inline(always)]
-fn power(x: f32, n: f32) -> f32 {
+pub(crate) fn power(x: f32, n: f32) -> f32 {
     let whole = n as i32;
     if whole as f32 == n && (0..=64).contains(&whole) {
         let (mut base, mut e, mut acc) = (x, whole, 1.0f32);

@@ -89,7 +89,7 @@ impl ShadeTable {
                 Some(n) => {
                     let x = n.dot(light).abs();
                     let s = if shading.specular > 0.0 {
-                        shading.specular * x.powf(shading.shininess)
+                        shading.specular * super::power(x, shading.shininess)
                     } else {
                         0.0
                     };
@@ -109,6 +109,59 @@ impl ShadeTable {
     #[inline(always)]
     pub fn get(&self, index: u16) -> [f32; 2] {
         self.entries[index as usize]
+    }
+}
+
+/// [`ShadeTable`] in 32 bits per entry, for the ray caster's precomputed gradients: `a` in
+/// the low 16 bits and `s` in the high 16, each a fixed-point fraction of the table's largest
+/// (finite) value, so the 2¹⁶ entries take 256 KiB (a cache's share, where the `f32` pairs
+/// take 512 KiB) and one 32-bit read per sample. A factor is read back as `q·scale`, one
+/// `f32` product, which the scalar path and the packet kernel compute alike; it is within
+/// about `scale / 2` (the largest value over 131 070, and an `f32` rounding) of the table's.
+#[derive(Debug, Clone)]
+pub struct PackedShadeTable {
+    entries: Vec<u32>,
+    scale: [f32; 2],
+}
+
+impl PackedShadeTable {
+    /// `table` quantised (values above the largest finite one saturate).
+    pub fn new(table: &ShadeTable) -> PackedShadeTable {
+        let largest = |c: usize| {
+            table.entries.iter().map(|e| e[c]).filter(|v| v.is_finite()).fold(0.0f32, f32::max)
+        };
+        let scale = [largest(0), largest(1)].map(|m| m / u16::MAX as f32);
+        let quantise = |v: f32, scale: f32| {
+            if scale > 0.0 && v > 0.0 {
+                // NaN and +inf saturate as Rust's float-to-int conversion does.
+                (v / scale).round().min(u16::MAX as f32) as u32
+            } else {
+                0
+            }
+        };
+        let entries = table
+            .entries
+            .iter()
+            .map(|&[a, s]| quantise(a, scale[0]) | quantise(s, scale[1]) << 16)
+            .collect();
+        PackedShadeTable { entries, scale }
+    }
+
+    /// The packed entries by normal index (all 2¹⁶ of them).
+    pub fn entries(&self) -> &[u32] {
+        &self.entries
+    }
+
+    /// What one step of `a` and of `s` is worth.
+    pub fn scale(&self) -> [f32; 2] {
+        self.scale
+    }
+
+    /// `[a, s]` for a normal index.
+    #[inline(always)]
+    pub fn get(&self, index: u16) -> [f32; 2] {
+        let e = self.entries[index as usize];
+        [(e & 0xffff) as f32 * self.scale[0], (e >> 16) as f32 * self.scale[1]]
     }
 }
 
@@ -154,5 +207,31 @@ mod tests {
             );
         }
         assert_eq!(table.get(NO_NORMAL), [1.0, 0.0]);
+    }
+
+    #[test]
+    fn packed_table_is_within_half_a_step() {
+        let s = BlinnPhong::default();
+        let light = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let table = ShadeTable::new(&s, light);
+        let packed = PackedShadeTable::new(&table);
+        let scale = packed.scale();
+        // The largest a is NO_NORMAL's 1, and s the specular coefficient at most.
+        assert!((scale[0] * 65535.0 - 1.0).abs() < 1e-6, "{scale:?}");
+        assert!(scale[1] * 65535.0 <= s.specular * 1.000001, "{scale:?}");
+        let mut worst = [0.0f32; 2];
+        for index in 0..=u16::MAX {
+            let (exact, read) = (table.get(index), packed.get(index));
+            for c in 0..2 {
+                worst[c] = worst[c].max((exact[c] - read[c]).abs() / scale[c]);
+            }
+        }
+        // Half a step, and the f32 roundings of the quotient and the product.
+        assert!(worst[0] <= 0.51 && worst[1] <= 0.51, "worst {worst:?} steps");
+        // No specular term: every s is 0, and so is its scale.
+        let matte = BlinnPhong { specular: 0.0, ..s };
+        let packed = PackedShadeTable::new(&ShadeTable::new(&matte, light));
+        assert_eq!(packed.scale()[1], 0.0);
+        assert!((0..=u16::MAX).all(|i| packed.get(i)[1] == 0.0));
     }
 }

@@ -663,34 +663,22 @@ unsafe fn composite<L: Lanes>(
     if _mm256_testz_si256(candidates, candidates) == 1 {
         return;
     }
+    // The precomputed normal's factors, read before the table so that the two dependent
+    // gathers (index, then factors) overlap with the classification's.
+    // SAFETY: AVX2 present; the indices and table as NormalLanes says.
+    let factors = kernel.normals.as_ref().map(|n| unsafe { nearest_shading(&kernel.grid, n, p) });
     let entry = _mm256_cvttps_epi32(xl);
     let frac = _mm256_sub_ps(xl, _mm256_cvtepi32_ps(entry));
-    // Each lane's two entries in one 64-bit element: half the gathered elements.
-    let (entry_lo, entry_hi) =
-        (_mm256_castsi256_si128(entry), _mm256_extracti128_si256::<1>(entry));
-    let channel = |c: usize| {
-        let table = lut.channels[c].as_ptr();
-        // SAFETY: entry is in 0 ..= last and each channel holds last + 2 entries (the last
-        // repeated), so the pair entry, entry + 1 that each 64-bit element reads is inside.
-        let (a, b) = unsafe {
-            adjacent_pairs(
-                _mm256_i32gather_epi64::<4>(table.cast(), entry_lo),
-                _mm256_i32gather_epi64::<4>(table.cast(), entry_hi),
-            )
-        };
-        lerp(a, b, frac)
-    };
-    let opacity = channel(3);
+    // SAFETY: entry is in 0 ..= top, as `rgba_pairs` needs.
+    let [r, g, b, opacity] = unsafe { rgba_pairs(lut, entry) }.map(|[a, b]| lerp(a, b, frac));
     let visible =
         _mm256_and_si256(active, _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(opacity, zero)));
     if _mm256_testz_si256(visible, visible) == 1 {
         return;
     }
-    let mut rgb = [channel(0), channel(1), channel(2)];
+    let mut rgb = [r, g, b];
 
-    if let Some(normals) = &kernel.normals {
-        // SAFETY: AVX2 present; the indices and table as NormalLanes says.
-        let [a, s] = unsafe { nearest_shading(&kernel.grid, normals, p) };
+    if let Some([a, s]) = factors {
         for c in &mut rgb {
             *c = _mm256_add_ps(_mm256_mul_ps(*c, a), s);
         }
@@ -743,6 +731,50 @@ unsafe fn composite<L: Lanes>(
     *alpha = _mm256_add_ps(*alpha, w);
 }
 
+/// Each lane's table entries `entry` and `entry + 1`, channel by channel: one 32-byte row
+/// read per lane (the two RGBA entries side by side) and an 8×8 transpose, in place of two
+/// gathers per channel.
+///
+/// # Safety
+/// AVX2 present; every lane's entry in `0 ..= top` (the table holds `top + 2` entries).
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn rgba_pairs(lut: &super::LutLanes, entry: I) -> [[F; 2]; 4] {
+    let at = store_i(entry);
+    let table = lut.rgba.as_ptr();
+    // SAFETY: entry + 1 ≤ top + 1, the table's last entry, so the 8 floats are inside.
+    let rows: [F; LANES] =
+        std::array::from_fn(|l| unsafe { _mm256_loadu_ps(table.add(at[l] as usize).cast()) });
+    // rows[l] = [r g b a | r′ g′ b′ a′] of lane l; transposed, channel c of the first entry
+    // is element c of every lane, and of the second element c + 4.
+    let lo = |a: F, b: F| _mm256_unpacklo_ps(a, b);
+    let hi = |a: F, b: F| _mm256_unpackhi_ps(a, b);
+    let t = [
+        lo(rows[0], rows[1]),
+        hi(rows[0], rows[1]),
+        lo(rows[2], rows[3]),
+        hi(rows[2], rows[3]),
+        lo(rows[4], rows[5]),
+        hi(rows[4], rows[5]),
+        lo(rows[6], rows[7]),
+        hi(rows[6], rows[7]),
+    ];
+    // u[q][c]: element c (and c + 4 in the high half) of lanes 0–3 (q = 0) or 4–7 (q = 1).
+    let u = |q: usize| {
+        let (a, b, c, d) = (t[4 * q], t[4 * q + 1], t[4 * q + 2], t[4 * q + 3]);
+        [
+            _mm256_shuffle_ps::<0b01_00_01_00>(a, c),
+            _mm256_shuffle_ps::<0b11_10_11_10>(a, c),
+            _mm256_shuffle_ps::<0b01_00_01_00>(b, d),
+            _mm256_shuffle_ps::<0b11_10_11_10>(b, d),
+        ]
+    };
+    let (u0, u1) = (u(0), u(1));
+    std::array::from_fn(|c| {
+        [_mm256_permute2f128_ps::<0x20>(u0[c], u1[c]), _mm256_permute2f128_ps::<0x31>(u0[c], u1[c])]
+    })
+}
+
 /// The shading factors `[a, s]` of each lane's nearest voxel to `p` (clamped into the
 /// grid) from the precomputed normals.
 ///
@@ -767,27 +799,12 @@ unsafe fn nearest_shading(g: &GridLanes, normals: &super::NormalLanes<'_>, p: &[
             _mm256_i32gather_epi32::<2>(normals.indices.as_ptr().cast(), index),
             _mm256_set1_epi32(0xffff),
         );
-        let table = normals.table.as_ptr().cast::<i64>();
-        let (a, s) = adjacent_pairs(
-            _mm256_i32gather_epi64::<8>(table, _mm256_castsi256_si128(n)),
-            _mm256_i32gather_epi64::<8>(table, _mm256_extracti128_si256::<1>(n)),
-        );
-        [a, s]
+        let e = _mm256_i32gather_epi32::<4>(normals.table.as_ptr().cast(), n);
+        // PackedShadeTable::get: each 16-bit half as f32 (exact) times its step.
+        let a = _mm256_cvtepi32_ps(_mm256_and_si256(e, _mm256_set1_epi32(0xffff)));
+        let s = _mm256_cvtepi32_ps(_mm256_srli_epi32::<16>(e));
+        [_mm256_mul_ps(a, splat(normals.scale[0])), _mm256_mul_ps(s, splat(normals.scale[1]))]
     }
-}
-
-/// Two table entries per lane from two 64-bit gathers (lanes 0–3, then 4–7), each element
-/// the pair `(t[e], t[e + 1])`: the first entries of the eight lanes, then the second.
-#[target_feature(enable = "avx2")]
-#[inline]
-fn adjacent_pairs(lo: I, hi: I) -> (F, F) {
-    let (lo, hi) = (_mm256_castsi256_ps(lo), _mm256_castsi256_ps(hi));
-    // Within each 128-bit half: [lo₀ lo₁ hi₀ hi₁]; then the 64-bit blocks in order 0 2 1 3.
-    let first = _mm256_shuffle_ps::<0b10_00_10_00>(lo, hi);
-    let second = _mm256_shuffle_ps::<0b11_01_11_01>(lo, hi);
-    let order =
-        |v: F| _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(v)));
-    (order(first), order(second))
 }
 
 /// Trilinear::value lane by lane at `p`.

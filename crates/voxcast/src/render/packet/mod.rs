@@ -72,13 +72,13 @@ pub(crate) enum Voxels<'a> {
     U16(&'a [u16]),
 }
 
-/// The transfer table as four channels, each with its last entry repeated, so that the
-/// entry after any index the lookup produces exists.
+/// The transfer table as RGBA entries with the last one repeated, so that the entry after
+/// any index the lookup produces exists.
 pub(crate) struct LutLanes {
     pub lo: f32,
     pub scale: f32,
     pub top: f32,
-    pub channels: [Vec<f32>; 4],
+    pub rgba: Vec<[f32; 4]>,
     /// `[e0 − 1, e1 + 1]` for the first and last entries e0, e1 of non-zero opacity: a value
     /// whose table position lies outside looks up two zero entries (opacity exactly 0).
     pub visible_entries: [f32; 2],
@@ -87,11 +87,8 @@ pub(crate) struct LutLanes {
 impl LutLanes {
     fn new(lut: &TransferLut) -> Self {
         let (lo, scale, top, entries) = lut.layout();
-        let channels = std::array::from_fn(|c| {
-            let mut ch: Vec<f32> = entries.iter().map(|e| e[c]).collect();
-            ch.push(entries[entries.len() - 1][c]);
-            ch
-        });
+        let mut rgba: Vec<[f32; 4]> = entries.iter().map(|e| e.to_array()).collect();
+        rgba.push(entries[entries.len() - 1].to_array());
         let first = entries.iter().position(|e| e.w > 0.0);
         let last = entries.iter().rposition(|e| e.w > 0.0);
         let visible_entries = match (first, last) {
@@ -99,7 +96,7 @@ impl LutLanes {
             // No visible entry: every position is outside.
             _ => [f32::INFINITY, f32::NEG_INFINITY],
         };
-        LutLanes { lo, scale, top, channels, visible_entries }
+        LutLanes { lo, scale, top, rgba, visible_entries }
     }
 }
 
@@ -227,8 +224,11 @@ pub(crate) struct Shading {
 pub(crate) struct NormalLanes<'a> {
     /// One index per voxel of the grid, and one spare.
     pub indices: &'a [u16],
-    /// `[a, s]` per index (2¹⁶ entries).
-    pub table: &'a [[f32; 2]],
+    /// `[a, s]` per index (2¹⁶ entries), packed as [`crate::shade::normal::PackedShadeTable`]
+    /// packs them.
+    pub table: &'a [u32],
+    /// What one step of `a` and of `s` is worth.
+    pub scale: [f32; 2],
 }
 
 /// One frame's inputs to the kernel.
@@ -335,9 +335,10 @@ fn render_typed<T: crate::volume::Voxel>(
     let visible = |r: Span| lut.any_visible(r.min, r.max, 0);
     let setup = ParallelSetup::new(frame.camera, &frame.space);
     let kernel = Kernel {
-        normals: frame
-            .normals
-            .and_then(|n| Some(NormalLanes { indices: n.indices(), table: n.table()?.entries() })),
+        normals: frame.normals.and_then(|n| {
+            let table = n.table()?;
+            Some(NormalLanes { indices: n.indices(), table: table.entries(), scale: table.scale() })
+        }),
         avx2,
         voxels,
         grid: GridLanes::of(&grid),
