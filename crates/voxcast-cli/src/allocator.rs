@@ -6,8 +6,9 @@
 //! 2–5 % of a small volume's frame), or the buffers are mapped and unmapped each time.
 //! `voxcast` keeps up to [`TRIM_THRESHOLD`] of freed heap for the next frame and serves
 //! requests below [`MMAP_THRESHOLD`] from the heap; larger ones (a volume) are still
-//! mapped, and given back whole when freed. Peak memory is unchanged: what is kept is what
-//! a frame had in use.
+//! mapped, and given back whole when freed. The price is resident memory that is kept
+//! rather than returned: peak RSS of `voxcast bench` on ML 256³ (2 threads) rose from 80 to
+//! 97 MB.
 //!
 //! This module holds the crate's one `unsafe` block, the `mallopt` call.
 #![allow(unsafe_code)]

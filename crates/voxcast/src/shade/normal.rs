@@ -125,7 +125,7 @@ pub struct PackedShadeTable {
 }
 
 impl PackedShadeTable {
-    /// `table` quantised (values above the largest finite one saturate).
+    /// `table` quantised (+inf saturates at the largest step; NaN and values ≤ 0 give 0).
     pub fn new(table: &ShadeTable) -> PackedShadeTable {
         let largest = |c: usize| {
             table.entries.iter().map(|e| e[c]).filter(|v| v.is_finite()).fold(0.0f32, f32::max)
@@ -133,7 +133,6 @@ impl PackedShadeTable {
         let scale = [largest(0), largest(1)].map(|m| m / u16::MAX as f32);
         let quantise = |v: f32, scale: f32| {
             if scale > 0.0 && v > 0.0 {
-                // NaN and +inf saturate as Rust's float-to-int conversion does.
                 (v / scale).round().min(u16::MAX as f32) as u32
             } else {
                 0
