@@ -100,11 +100,6 @@ impl ShadeTable {
         ShadeTable { entries }
     }
 
-    /// The entries by normal index (all 2¹⁶ of them).
-    pub fn entries(&self) -> &[[f32; 2]] {
-        &self.entries
-    }
-
     /// `[a, s]` for a normal index.
     #[inline(always)]
     pub fn get(&self, index: u16) -> [f32; 2] {

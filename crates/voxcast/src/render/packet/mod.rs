@@ -219,7 +219,7 @@ pub(crate) struct Shading {
 
 /// Precomputed shading for an orthographic frame: each voxel's quantised normal index
 /// ([`crate::volume::EncodedNormals`]) and the frame's `[a, s]` per index
-/// ([`crate::shade::normal::ShadeTable`]), so that a sample's shaded colour is
+/// ([`crate::shade::normal::PackedShadeTable`]), so that a sample's shaded colour is
 /// `rgb·a + s` of its nearest voxel.
 pub(crate) struct NormalLanes<'a> {
     /// One index per voxel of the grid, and one spare.
